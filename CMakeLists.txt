@@ -1,0 +1,33 @@
+cmake_minimum_required(VERSION 3.22)
+project(chorus VERSION 0.1.0 LANGUAGES CXX C)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(ChorusHelpers)
+include(ChorusDependencies)
+
+enable_testing()
+include(GoogleTest)
+
+# Modules, in dependency order (see ../shared/DESIGN.md).
+add_subdirectory(src/common)
+add_subdirectory(src/testing)
+add_subdirectory(src/geometry)
+add_subdirectory(src/graph)
+foreach(module solver eval sim distributed comms vision frontend robot)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/src/${module}/CMakeLists.txt)
+    add_subdirectory(src/${module})
+  endif()
+endforeach()
+add_subdirectory(apps/chorus)
+if(EXISTS ${PROJECT_SOURCE_DIR}/bench/CMakeLists.txt)
+  add_subdirectory(bench)
+endif()

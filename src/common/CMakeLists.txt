@@ -1,0 +1,3 @@
+chorus_add_library(common
+  SOURCES status.cpp log.cpp
+  DEPS spdlog::spdlog fmt::fmt Threads::Threads)

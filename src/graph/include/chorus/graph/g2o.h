@@ -1,0 +1,49 @@
+#pragma once
+// g2o pose-graph files: VERTEX_SE2, EDGE_SE2, VERTEX_SE3:QUAT, EDGE_SE3:QUAT, FIX.
+//
+// Vertex keys are plain integers (robot 0) or gtsam Symbols (robot letter in the top byte).
+// Files with edges only get an initial guess by chaining edges along a spanning tree.
+// Every error names the file and line.
+
+#include <iosfwd>
+#include <string>
+
+#include "chorus/common/status.h"
+#include "chorus/graph/pose_graph.h"
+
+namespace chorus {
+
+struct G2oReadOptions {
+  // Edges between consecutive poses of one robot are odometry (known inliers).
+  bool consecutive_edges_are_odometry = true;
+  // Letter of robot 0 in gtsam Symbol keys.
+  char symbol_first_letter = 'a';
+};
+
+struct G2oWriteOptions {
+  // Key format of the output; kPlain requires every pose to belong to robot 0.
+  KeyFormat key_format = KeyFormat::kPlain;
+  // Write a 2D graph (VERTEX_SE2/EDGE_SE2). Only valid for planar graphs.
+  bool planar = false;
+  char symbol_first_letter = 'a';
+  // Write FIX lines for graph.fixed.
+  bool write_fixed = true;
+};
+
+Result<PoseGraph> ReadG2o(const std::string& path, const G2oReadOptions& options = {});
+// `source` names the stream in error messages.
+Result<PoseGraph> ParseG2o(std::istream& in, const std::string& source,
+                           const G2oReadOptions& options = {});
+
+// Writes with the graph's own key format and dimension (graph.key_format, graph.planar).
+Status WriteG2o(const PoseGraph& graph, const std::string& path);
+Status WriteG2o(const PoseGraph& graph, const std::string& path, const G2oWriteOptions& options);
+Status WriteG2o(const PoseGraph& graph, std::ostream& out, const G2oWriteOptions& options);
+
+// Gives every pose in `referenced` that the graph lacks an initial guess by composing
+// measurements outward from the existing poses along a spanning tree, preferring odometry.
+// A connected component without any existing pose is rooted at identity at its smallest id.
+Status InitializeMissingPosesByChaining(PoseGraph* graph,
+                                        const std::set<GlobalPoseId>& referenced);
+
+}  // namespace chorus
