@@ -1,0 +1,3 @@
+# Subcommands over the graph module.
+list(APPEND CHORUS_APP_SOURCES ${CMAKE_CURRENT_LIST_DIR}/cmd_info.cpp)
+list(APPEND CHORUS_APP_LIBS chorus::graph)
