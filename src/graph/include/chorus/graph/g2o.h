@@ -9,6 +9,7 @@
 #include <string>
 
 #include "chorus/common/status.h"
+#include "chorus/graph/chaining.h"  // InitializeMissingPosesByChaining (was declared here)
 #include "chorus/graph/pose_graph.h"
 
 namespace chorus {
@@ -18,6 +19,10 @@ struct G2oReadOptions {
   bool consecutive_edges_are_odometry = true;
   // Letter of robot 0 in gtsam Symbol keys.
   char symbol_first_letter = 'a';
+  // Edges may refer to vertices the file does not declare even when it declares others (the
+  // per-robot files of a multi-robot graph point at other robots' poses). Such poses get an
+  // initial guess by chaining. When false, an undeclared endpoint is an error naming the line.
+  bool allow_undeclared_vertices = false;
 };
 
 struct G2oWriteOptions {
@@ -39,11 +44,5 @@ Result<PoseGraph> ParseG2o(std::istream& in, const std::string& source,
 Status WriteG2o(const PoseGraph& graph, const std::string& path);
 Status WriteG2o(const PoseGraph& graph, const std::string& path, const G2oWriteOptions& options);
 Status WriteG2o(const PoseGraph& graph, std::ostream& out, const G2oWriteOptions& options);
-
-// Gives every pose in `referenced` that the graph lacks an initial guess by composing
-// measurements outward from the existing poses along a spanning tree, preferring odometry.
-// A connected component without any existing pose is rooted at identity at its smallest id.
-Status InitializeMissingPosesByChaining(PoseGraph* graph,
-                                        const std::set<GlobalPoseId>& referenced);
 
 }  // namespace chorus

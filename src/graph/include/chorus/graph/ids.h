@@ -49,6 +49,12 @@ uint64_t ToSymbolKey(GlobalPoseId id, char first_letter = 'a');
 std::optional<GlobalPoseId> FromSymbolKey(uint64_t key, char first_letter = 'a');
 bool LooksLikeSymbolKey(uint64_t key);
 
+// Bounds that readers enforce on ids read from files: a pose index must fit the 56 index bits
+// of a Symbol key, and a robot id above kMaxRobotId is treated as absurd (a corrupted file) rather
+// than as a team of millions of robots.
+constexpr uint64_t kMaxPoseIndex = kSymbolIndexMask;
+constexpr uint32_t kMaxRobotId = 65535;
+
 }  // namespace chorus
 
 template <typename Tag, typename Rep>
