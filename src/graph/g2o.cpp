@@ -1,12 +1,10 @@
 #include "chorus/graph/g2o.h"
 
-#include <deque>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
-#include <unordered_map>
 
-#include "chorus/common/log.h"
+#include "g2o_internal.h"
 #include "text_parse.h"
 
 namespace chorus {
@@ -22,21 +20,35 @@ struct RawKey {
 // Converts raw integer keys to GlobalPoseIds once the key format of the whole file is known.
 class KeyDecoder {
  public:
-  void Note(uint64_t key) {
+  void Note(uint64_t key, const Location& where) {
     any_ = true;
-    if (LooksLikeSymbolKey(key)) ++symbols_;
-    else ++plain_;
+    if (LooksLikeSymbolKey(key)) {
+      if (symbols_++ == 0) first_symbol_line_ = where.line;
+    } else {
+      if (plain_++ == 0) first_plain_line_ = where.line;
+    }
   }
   Status Decide(const std::string& source) {
-    if (symbols_ > 0 && plain_ > 0)
-      return ParseError(source + ": mixes plain integer keys (" + std::to_string(plain_) +
-                        ") and gtsam Symbol keys (" + std::to_string(symbols_) + ")");
+    if (symbols_ > 0 && plain_ > 0) {
+      const size_t later = std::max(first_plain_line_, first_symbol_line_);
+      return ParseError(source + ":" + std::to_string(later) +
+                        ": mixes plain integer keys (first on line " +
+                        std::to_string(first_plain_line_) +
+                        ") and gtsam Symbol keys (first on line " +
+                        std::to_string(first_symbol_line_) + ")");
+    }
     symbol_ = symbols_ > 0;
     return Status::Ok();
   }
   bool symbol() const { return symbol_; }
-  Result<GlobalPoseId> Decode(uint64_t key, const Location& where, char first_letter) const {
-    if (!symbol_) return GlobalPoseId(RobotId(0), PoseId(key));
+  Result<GlobalPoseId> Decode(uint64_t key, const Location& where, char first_letter,
+                              RobotId plain_robot) const {
+    if (!symbol_) {
+      if (key > kMaxPoseIndex)
+        return where.Error("key " + std::to_string(key) +
+                           " is neither a plain pose id (< 2^56) nor a gtsam Symbol key");
+      return GlobalPoseId(plain_robot, PoseId(key));
+    }
     auto id = FromSymbolKey(key, first_letter);
     if (!id) return where.Error("key " + std::to_string(key) + " is not a valid Symbol key");
     return *id;
@@ -45,6 +57,7 @@ class KeyDecoder {
 
  private:
   size_t symbols_ = 0, plain_ = 0;
+  size_t first_symbol_line_ = 0, first_plain_line_ = 0;
   bool symbol_ = false, any_ = false;
 };
 
@@ -124,13 +137,17 @@ Result<PoseGraph> ReadG2o(const std::string& path, const G2oReadOptions& options
   return ParseG2o(in, path, options);
 }
 
-Result<PoseGraph> ParseG2o(std::istream& in, const std::string& source,
-                           const G2oReadOptions& options) {
+namespace internal {
+
+Status ParseG2oUnchained(std::istream& in, const std::string& source,
+                         const G2oReadOptions& options, RobotId plain_robot,
+                         G2oParseOutput* out) {
   std::vector<RawVertex> vertices;
   std::vector<RawEdge> edges;
   std::vector<RawKey> fixed;
   KeyDecoder keys;
-  int dims_seen = 0;  // bit 1: 2D, bit 2: 3D
+  int dims_seen = 0;  // 0: none yet, 1: 2D, 2: 3D
+  size_t first_element_line = 0;
   std::string line;
   size_t line_no = 0;
   while (std::getline(in, line)) {
@@ -140,58 +157,72 @@ Result<PoseGraph> ParseG2o(std::istream& in, const std::string& source,
     if (view.empty() || view.front() == '#') continue;
     const auto f = text::Split(view, " \t");
     const std::string_view tag = f[0];
+    const bool is_element = tag == "VERTEX_SE2" || tag == "VERTEX_SE3:QUAT" ||
+                            tag == "EDGE_SE2" || tag == "EDGE_SE3:QUAT";
+    if (is_element) {
+      const int dim = tag.ends_with("SE2") ? 1 : 2;
+      if (dims_seen != 0 && dims_seen != dim)
+        return where.Error(std::string(dim == 1 ? "2D (SE2)" : "3D (SE3:QUAT)") +
+                           " element in a file whose earlier elements are " +
+                           (dim == 1 ? "3D" : "2D") + " (first on line " +
+                           std::to_string(first_element_line) + ")");
+      if (dims_seen == 0) first_element_line = line_no;
+      dims_seen = dim;
+    }
     if (tag == "VERTEX_SE2" || tag == "VERTEX_SE3:QUAT") {
       const bool se2 = tag == "VERTEX_SE2";
-      dims_seen |= se2 ? 1 : 2;
       RawVertex v;
       CHORUS_RETURN_IF_ERROR(ParseVertex(f, se2, where, &v));
-      keys.Note(v.key);
+      keys.Note(v.key, where);
       vertices.push_back(v);
     } else if (tag == "EDGE_SE2" || tag == "EDGE_SE3:QUAT") {
       const bool se2 = tag == "EDGE_SE2";
-      dims_seen |= se2 ? 1 : 2;
       RawEdge e;
       CHORUS_RETURN_IF_ERROR(ParseEdge(f, se2, where, &e));
-      keys.Note(e.from);
-      keys.Note(e.to);
+      keys.Note(e.from, where);
+      keys.Note(e.to, where);
       edges.push_back(e);
     } else if (tag == "FIX") {
       if (f.size() < 2) return where.Error("FIX needs at least one vertex id");
       for (size_t i = 1; i < f.size(); ++i) {
         uint64_t k;
         CHORUS_RETURN_IF_ERROR(text::ParseUint64(f[i], where, "id", &k));
-        keys.Note(k);
+        keys.Note(k, where);
         fixed.push_back({k, where});
       }
     } else {
-      return where.Error("unknown tag '" + std::string(tag.substr(0, 40)) +
-                         "' (supported: VERTEX_SE2, EDGE_SE2, VERTEX_SE3:QUAT, EDGE_SE3:QUAT, FIX)");
+      return where.Error("unknown tag " + text::Quote(tag) +
+                         " (supported: VERTEX_SE2, EDGE_SE2, VERTEX_SE3:QUAT, EDGE_SE3:QUAT, FIX)");
     }
   }
   if (in.bad()) return IoError(source + ": read error");
   if (vertices.empty() && edges.empty())
-    return ParseError(source + ": no vertices or edges (empty file?)");
-  if (dims_seen == 3)
-    return ParseError(source + ": mixes 2D (SE2) and 3D (SE3:QUAT) elements");
+    return ParseError(source + ": no vertices or edges in " + std::to_string(line_no) +
+                      " lines (empty file?)");
   CHORUS_RETURN_IF_ERROR(keys.Decide(source));
 
-  PoseGraph graph;
+  PoseGraph& graph = out->graph;
+  graph = PoseGraph();
+  out->referenced.clear();
+  out->edge_where.clear();
+  out->vertex_where.clear();
   graph.planar = dims_seen == 1;
   graph.key_format = keys.symbol() ? KeyFormat::kSymbol : KeyFormat::kPlain;
   const char letter = options.symbol_first_letter;
   for (const RawVertex& v : vertices) {
-    CHORUS_ASSIGN_OR_RETURN(GlobalPoseId id, keys.Decode(v.key, v.where, letter));
+    CHORUS_ASSIGN_OR_RETURN(GlobalPoseId id, keys.Decode(v.key, v.where, letter, plain_robot));
     if (graph.HasPose(id))
       return v.where.Error("duplicate vertex id " + std::to_string(v.key));
     graph.poses[id].T_world_body = v.pose;
+    out->vertex_where[id] = v.where.ToString();
   }
-  std::set<GlobalPoseId> referenced;
+  std::set<GlobalPoseId>& referenced = out->referenced;
   graph.measurements.reserve(edges.size());
   for (const RawEdge& e : edges) {
     Measurement m;
-    CHORUS_ASSIGN_OR_RETURN(m.from, keys.Decode(e.from, e.where, letter));
-    CHORUS_ASSIGN_OR_RETURN(m.to, keys.Decode(e.to, e.where, letter));
-    if (!vertices.empty()) {
+    CHORUS_ASSIGN_OR_RETURN(m.from, keys.Decode(e.from, e.where, letter, plain_robot));
+    CHORUS_ASSIGN_OR_RETURN(m.to, keys.Decode(e.to, e.where, letter, plain_robot));
+    if (!vertices.empty() && !options.allow_undeclared_vertices) {
       for (const GlobalPoseId& id : {m.from, m.to})
         if (!graph.HasPose(id))
           return e.where.Error("edge refers to vertex " +
@@ -205,63 +236,26 @@ Result<PoseGraph> ParseG2o(std::istream& in, const std::string& source,
     m.known_inlier = options.consecutive_edges_are_odometry && m.from.robot == m.to.robot &&
                      m.to.pose.value() == m.from.pose.value() + 1;
     graph.measurements.push_back(m);
+    out->edge_where.push_back(e.where.ToString());
   }
-  if (vertices.empty()) CHORUS_RETURN_IF_ERROR(InitializeMissingPosesByChaining(&graph, referenced));
   for (const RawKey& k : fixed) {
-    CHORUS_ASSIGN_OR_RETURN(GlobalPoseId id, keys.Decode(k.key, k.where, letter));
-    if (!graph.HasPose(id)) return k.where.Error("FIX of unknown vertex " + std::to_string(k.key));
+    CHORUS_ASSIGN_OR_RETURN(GlobalPoseId id, keys.Decode(k.key, k.where, letter, plain_robot));
+    if (!graph.HasPose(id) && !referenced.count(id))
+      return k.where.Error("FIX of unknown vertex " + std::to_string(k.key));
     graph.fixed.insert(id);
   }
-  return graph;
+  return Status::Ok();
 }
 
-Status InitializeMissingPosesByChaining(PoseGraph* graph,
-                                        const std::set<GlobalPoseId>& referenced) {
-  // Adjacency: (measurement index, forward?) per pose.
-  std::unordered_map<GlobalPoseId, std::vector<std::pair<size_t, bool>>> adj;
-  for (size_t i = 0; i < graph->measurements.size(); ++i) {
-    const Measurement& m = graph->measurements[i];
-    adj[m.from].push_back({i, true});
-    adj[m.to].push_back({i, false});
-  }
-  std::set<GlobalPoseId> todo;
-  for (const auto& id : referenced)
-    if (!graph->HasPose(id)) todo.insert(id);
-  if (todo.empty()) return Status::Ok();
+}  // namespace internal
 
-  // 0-1 BFS: odometry edges are preferred (pushed to the front).
-  std::deque<GlobalPoseId> queue;
-  for (const auto& [id, node] : graph->poses) queue.push_back(id);
-  auto expand = [&]() {
-    while (!queue.empty()) {
-      const GlobalPoseId cur = queue.front();
-      queue.pop_front();
-      const Pose3 T_cur = graph->pose(cur);
-      for (const auto& [mi, forward] : adj[cur]) {
-        const Measurement& m = graph->measurements[mi];
-        const GlobalPoseId next = forward ? m.to : m.from;
-        if (!todo.count(next)) continue;
-        todo.erase(next);
-        graph->poses[next].T_world_body =
-            forward ? T_cur * m.T_from_to : T_cur * m.T_from_to.Inverse();
-        if (m.IsOdometry()) queue.push_front(next);
-        else queue.push_back(next);
-      }
-    }
-  };
-  expand();
-  size_t components = 0;
-  while (!todo.empty()) {
-    const GlobalPoseId root = *todo.begin();
-    todo.erase(todo.begin());
-    graph->poses[root].T_world_body = Pose3::Identity();
-    queue.push_back(root);
-    ++components;
-    expand();
-  }
-  if (components > 1)
-    Log().info("initial guess by chaining: {} disconnected components", components);
-  return Status::Ok();
+Result<PoseGraph> ParseG2o(std::istream& in, const std::string& source,
+                           const G2oReadOptions& options) {
+  internal::G2oParseOutput out;
+  CHORUS_RETURN_IF_ERROR(
+      internal::ParseG2oUnchained(in, source, options, RobotId(0), &out));
+  CHORUS_RETURN_IF_ERROR(InitializeMissingPosesByChaining(&out.graph, out.referenced));
+  return std::move(out.graph);
 }
 
 Status WriteG2o(const PoseGraph& graph, const std::string& path) {
@@ -281,17 +275,40 @@ Status WriteG2o(const PoseGraph& graph, const std::string& path, const G2oWriteO
 }
 
 Status WriteG2o(const PoseGraph& graph, std::ostream& out, const G2oWriteOptions& options) {
+  return internal::WriteG2oPart(graph, graph, out, options);
+}
+
+namespace internal {
+
+Status WriteG2oPart(const PoseGraph& part, const PoseGraph& whole, std::ostream& out,
+                    const G2oWriteOptions& options) {
   auto key = [&](const GlobalPoseId& id) -> uint64_t {
     return options.key_format == KeyFormat::kSymbol ? ToSymbolKey(id, options.symbol_first_letter)
                                                     : id.pose.value();
   };
-  if (options.key_format == KeyFormat::kPlain) {
-    const auto robots = graph.Robots();
-    if (robots.size() > 1 || (robots.size() == 1 && robots[0] != RobotId(0)))
-      return InvalidArgument("plain g2o keys can only hold robot 0; use Symbol keys");
+  for (const auto& [id, node] : whole.poses) {
+    if (options.key_format == KeyFormat::kPlain && id.robot != RobotId(0))
+      return InvalidArgument("plain g2o keys can only hold robot 0 (pose " + id.ToString() +
+                             "); use Symbol keys");
+    if (id.pose.value() > kMaxPoseIndex)
+      return InvalidArgument("pose " + id.ToString() + " has an index above 2^56 - 1");
+    if (options.key_format == KeyFormat::kSymbol) {
+      const int64_t letter = static_cast<unsigned char>(options.symbol_first_letter) +
+                             static_cast<int64_t>(id.robot.value());
+      const bool lower = options.symbol_first_letter >= 'a' && options.symbol_first_letter <= 'z';
+      if (letter > (lower ? 'z' : 'Z') || id.robot.value() > 25)
+        return InvalidArgument("robot " + std::to_string(id.robot.value()) +
+                               " has no Symbol letter (robots 0.." +
+                               std::to_string((lower ? 'z' : 'Z') - options.symbol_first_letter) +
+                               " with first letter '" + options.symbol_first_letter + "')");
+    }
   }
+  for (const Measurement& m : part.measurements)
+    if (!whole.HasPose(m.from) || !whole.HasPose(m.to))
+      return InvalidArgument("measurement " + m.from.ToString() + " -> " + m.to.ToString() +
+                             " refers to a pose the graph does not have");
   out << std::setprecision(17);
-  for (const auto& [id, node] : graph.poses) {
+  for (const auto& [id, node] : part.poses) {
     const Pose3& T = node.T_world_body;
     if (options.planar) {
       out << "VERTEX_SE2 " << key(id) << ' ' << T.t.x() << ' ' << T.t.y() << ' ' << T.Yaw()
@@ -301,7 +318,7 @@ Status WriteG2o(const PoseGraph& graph, std::ostream& out, const G2oWriteOptions
           << ' ' << T.q.x() << ' ' << T.q.y() << ' ' << T.q.z() << ' ' << T.q.w() << '\n';
     }
   }
-  for (const Measurement& m : graph.measurements) {
+  for (const Measurement& m : part.measurements) {
     const Pose3& T = m.T_from_to;
     if (options.planar) {
       const Eigen::Matrix3d I = PlanarInformationFrom3D(m.information);
@@ -319,9 +336,11 @@ Status WriteG2o(const PoseGraph& graph, std::ostream& out, const G2oWriteOptions
     out << '\n';
   }
   if (options.write_fixed)
-    for (const auto& id : graph.fixed) out << "FIX " << key(id) << '\n';
+    for (const auto& id : part.fixed) out << "FIX " << key(id) << '\n';
   if (!out) return IoError("write failed");
   return Status::Ok();
 }
+
+}  // namespace internal
 
 }  // namespace chorus

@@ -27,13 +27,22 @@ std::string_view Trim(std::string_view s) {
   return s.substr(b, e - b + 1);
 }
 
-namespace {
 std::string Quote(std::string_view f) {
-  std::string s(f.substr(0, 40));
+  static const char* kHex = "0123456789abcdef";
+  std::string s = "'";
+  for (unsigned char c : f.substr(0, 40)) {
+    if (c >= 0x20 && c < 0x7f) {
+      s += static_cast<char>(c);
+    } else {
+      s += "\\x";
+      s += kHex[c >> 4];
+      s += kHex[c & 15];
+    }
+  }
+  s += '\'';
   if (f.size() > 40) s += "...";
-  return "'" + s + "'";
+  return s;
 }
-}  // namespace
 
 Status ParseDouble(std::string_view field, const Location& where, const char* name, double* out) {
   field = Trim(field);
@@ -62,6 +71,15 @@ Status ParseInt64(std::string_view field, const Location& where, const char* nam
   if (ec != std::errc() || ptr != field.data() + field.size() || field.empty())
     return where.Error(std::string("field ") + name + ": expected an integer, got " +
                        Quote(field));
+  return Status::Ok();
+}
+
+Status ParseBoundedId(std::string_view field, const Location& where, const char* name,
+                      uint64_t max, uint64_t* out) {
+  CHORUS_RETURN_IF_ERROR(ParseUint64(field, where, name, out));
+  if (*out > max)
+    return where.Error(std::string("field ") + name + " = " + std::to_string(*out) +
+                       " is larger than the largest accepted id " + std::to_string(max));
   return Status::Ok();
 }
 
