@@ -1,0 +1,7 @@
+chorus_add_library(eval
+  SOURCES team_trajectory.cpp association.cpp ate.cpp rpe.cpp loop_closures.cpp report.cpp
+  DEPS chorus::graph chorus::geometry chorus::common nlohmann_json::nlohmann_json)
+
+chorus_add_test(test_eval
+  SOURCES tests/ate_test.cpp tests/association_test.cpp tests/loop_closures_test.cpp
+  DEPS chorus::eval)
