@@ -1,0 +1,454 @@
+// TransportCore: the receive path (hostile bytes in, counted drops or deliveries out).
+#include <algorithm>
+#include <limits>
+
+#include "chorus/common/log.h"
+#include "core.h"
+#include "wire_check.h"
+
+namespace chorus::comms::internal {
+
+void TransportCore::HandleDriverEvent(DriverEvent& e, int64_t now) {
+  Link* l = FindLink(e.peer);
+  if (!l) {
+    if (e.kind == DriverEvent::Kind::kFrame) ++drops_.unknown_source;
+    return;
+  }
+  switch (e.kind) {
+    case DriverEvent::Kind::kConnected:
+      l->connected = true;
+      l->connected_ns = now;
+      l->last_rx_ns = now;
+      SendHello(*l, now);
+      if (l->peer_incarnation != 0) SendHeartbeat(*l, now);
+      break;
+    case DriverEvent::Kind::kDisconnected:
+      l->connected = false;
+      LinkDown(*l, now);
+      break;
+    case DriverEvent::Kind::kFrame:
+      HandleFrame(e.peer, e.channel, e.bytes, now);
+      break;
+  }
+}
+
+void TransportCore::HandleFrame(RobotId peer, Channel channel, std::span<const uint8_t> bytes,
+                                int64_t now) {
+  Link* l = FindLink(peer);
+  if (!l) {
+    ++drops_.unknown_source;
+    return;
+  }
+  FrameGate::Accepted acc;
+  const FrameVerdict v = gate_->Check(bytes, &acc);
+  switch (v) {
+    case FrameVerdict::kAccepted: break;
+    case FrameVerdict::kMalformed: ++drops_.malformed_frame; return;
+    case FrameVerdict::kOversized: ++drops_.oversized; return;
+    case FrameVerdict::kBadMac: ++drops_.bad_mac; return;
+    case FrameVerdict::kWrongReceiver: ++drops_.wrong_receiver; return;
+    case FrameVerdict::kStaleIncarnation: ++drops_.stale_incarnation; return;
+    case FrameVerdict::kReplayed: ++drops_.replayed; return;
+  }
+  const FrameHeader& h = acc.header;
+  const bool handshake = (h.flags & kFrameFlagHandshake) != 0;
+  const bool unreliable_flag = (h.flags & kFrameFlagUnreliable) != 0;
+  if (h.sender != peer || unreliable_flag != (channel == Channel::kUnreliable)) {
+    ++drops_.malformed_frame;  // the link's peer must be the frame's sender, on its channel
+    return;
+  }
+  wire::LinkMessage msg;
+  if (!msg.ParseFromArray(acc.body.data(), static_cast<int>(acc.body.size()))) {
+    ++drops_.undecodable;
+    return;
+  }
+  std::string why;
+  if (!CheckLinkMessage(msg, options_.max_frame_body_bytes, &why) ||
+      handshake != msg.has_hello()) {
+    ++drops_.undecodable;
+    Log().debug("comms: robot {}: undecodable frame from {}: {}", options_.self.value(),
+                peer.value(), why.empty() ? "handshake flag mismatch" : why);
+    return;
+  }
+  l->last_rx_ns = now;
+  ++l->frames_received;
+  l->frame_bytes_received += bytes.size();
+  if (l->peer_incarnation != h.sender_incarnation) {
+    const bool restarted = l->peer_incarnation != 0 || known_incarnation_[peer] != 0;
+    l->peer_incarnation = h.sender_incarnation;
+    if (known_incarnation_[peer] < h.sender_incarnation) {
+      known_incarnation_[peer] = h.sender_incarnation;
+      if (restarted) PeerRestarted(peer, now);
+    }
+    if (l->connected) SendHeartbeat(*l, now);  // lets the peer authenticate us promptly
+  }
+  if (!handshake && !l->authenticated && l->connected) {
+    l->authenticated = true;
+    ++l->ups;
+    Event(PeerEvent::Kind::kLinkUp, peer, now);
+    routes_dirty_ = true;
+    RecomputeRoutes(now);
+  }
+  switch (msg.body_case()) {
+    case wire::LinkMessage::kHello:
+      HandleHello(*l, msg.hello(), h.sender_incarnation, now);
+      break;
+    case wire::LinkMessage::kHeartbeat:
+      HandleHeartbeat(*l, msg.heartbeat(), now);
+      break;
+    case wire::LinkMessage::kData:
+      if (!l->authenticated) {
+        ++drops_.unauthenticated_link;
+        return;
+      }
+      HandleData(*l, channel, *msg.mutable_data(), now);
+      break;
+    case wire::LinkMessage::kAck:
+      if (!l->authenticated) {
+        ++drops_.unauthenticated_link;
+        return;
+      }
+      HandleAck(*l, *msg.mutable_ack(), now);
+      break;
+    case wire::LinkMessage::BODY_NOT_SET:
+      ++drops_.undecodable;
+      break;
+  }
+}
+
+void TransportCore::HandleHello(Link& l, const wire::Hello& h, uint64_t sender_incarnation,
+                                int64_t now) {
+  (void)h;
+  (void)sender_incarnation;
+  if (l.connected && l.peer_incarnation != 0 && now >= l.next_heartbeat_ns) SendHeartbeat(l, now);
+}
+
+void TransportCore::HandleHeartbeat(Link& l, const wire::Heartbeat& hb, int64_t now) {
+  (void)l;
+  bool changed = false;
+  for (const wire::LinkStateEntry& e : hb.link_state()) {
+    LinkStateAd ad;
+    ad.robot = RobotId(e.robot());
+    ad.incarnation = e.incarnation();
+    ad.seq = e.seq();
+    for (uint32_t n : e.neighbors()) ad.neighbors.push_back(RobotId(n));
+    if (ad.robot == options_.self || !links_.count(ad.robot)) continue;
+    if (router_.Merge(ad, now)) changed = true;
+    uint64_t& known = known_incarnation_[ad.robot];
+    if (ad.incarnation > known) {
+      const bool restarted = known != 0;
+      known = ad.incarnation;
+      if (restarted) PeerRestarted(ad.robot, now);
+    }
+  }
+  if (changed) routes_dirty_ = true;
+}
+
+void TransportCore::PeerRestarted(RobotId robot, int64_t now) {
+  ++restarts_seen_;
+  Event(PeerEvent::Kind::kRestarted, robot, now);
+  MarkForResend(robot);  // its receive state may be gone with the old process
+}
+
+void TransportCore::Relay(Channel channel, wire::LinkMessage& msg, RobotId dest, uint32_t priority,
+                          uint64_t latest_key, uint32_t topic_id) {
+  auto hop = next_hops_.find(dest);
+  if (hop == next_hops_.end()) {
+    ++drops_.no_route;
+    return;
+  }
+  Link* next = FindLink(hop->second);
+  if (!next || !next->authenticated) {
+    ++drops_.no_route;
+    return;
+  }
+  QueuedFrame f;
+  f.channel = channel;
+  msg.SerializeToString(&f.body);
+  f.topic_id = topic_id;
+  f.latest_key = latest_key;
+  if (msg.has_ack()) {
+    next->control.push_back(std::move(f));
+  } else {
+    EnqueueRelay(*next, static_cast<int>(std::min<uint32_t>(priority, kNumPriorities - 1)),
+                 std::move(f));
+  }
+}
+
+void TransportCore::HandleData(Link& l, Channel channel, wire::Data& d, int64_t now) {
+  const RobotId origin(d.origin()), dest(d.destination());
+  if (d.reliable() != (channel == Channel::kReliable)) {
+    ++drops_.undecodable;
+    return;
+  }
+  TopicLinkStats& ts = l.topic_stats[d.topic_id()];
+  ++ts.frames_received;
+  ts.bytes_received += d.payload().size() + kFrameOverheadBytes;
+  if (origin == options_.self || !links_.count(origin) || (!links_.count(dest) && dest != options_.self)) {
+    ++drops_.undecodable;
+    return;
+  }
+  if (dest != options_.self) {
+    if (d.hops() + 1 > options_.max_hops) {
+      ++drops_.hop_limit;
+      return;
+    }
+    d.set_hops(d.hops() + 1);
+    const uint64_t key = d.reliable() ? 0
+                                      : (uint64_t{origin.value()} << 40) ^
+                                            (uint64_t{dest.value()} << 32) ^ d.topic_id();
+    wire::LinkMessage out;
+    *out.mutable_data() = std::move(d);
+    const uint32_t prio = out.data().priority(), tid = out.data().topic_id();
+    Relay(channel, out, dest, prio, key, tid);
+    return;
+  }
+  const Topic* t = FindTopic(d.topic_id());
+  if (!t) {
+    ++drops_.unknown_topic;
+    return;
+  }
+  if ((t->options.reliability == Reliability::kReliableOrdered) != d.reliable()) {
+    ++drops_.undecodable;  // the two ends disagree on the topic's reliability
+    return;
+  }
+  if (d.message_bytes() > t->options.max_message_bytes) {
+    if (!d.reliable() || d.chunk_index() == 0) ++drops_.oversized;
+    if (!d.reliable()) return;  // reliable: AcceptChunk skips (and acknowledges) the message
+  }
+  if (d.reliable()) {
+    ReceiveReliable(*t, origin, d, now);
+  } else {
+    ReceiveUnreliable(*t, origin, d, now);
+  }
+}
+
+void TransportCore::ReceiveReliable(const Topic& t, RobotId origin, wire::Data& d, int64_t now) {
+  InStream& s = in_[{origin, t.id}];
+  ReceiveStats& rs = rx_stats_[{origin, t.name}];
+  s.last_rx_ns = now;
+  if (d.stream_epoch() < s.epoch) {
+    ++rs.stale;
+    return;
+  }
+  if (d.stream_epoch() > s.epoch) {
+    if (s.epoch != 0) ++rs.stream_resets;
+    s = InStream{};
+    s.epoch = d.stream_epoch();
+    s.delivered_seq = d.base_seq() - 1;
+    s.last_rx_ns = now;
+  }
+  if (d.base_seq() > s.delivered_seq + 1) {
+    // The origin no longer has chunks we never got (our state is older than its acks):
+    // resynchronise at its base, which is a message boundary.
+    ++rs.stream_resets;
+    s.delivered_seq = d.base_seq() - 1;
+    s.assembling.clear();
+    s.next_chunk = 0;
+    s.skipping = false;
+    while (!s.ahead.empty() && s.ahead.begin()->first <= s.delivered_seq) {
+      s.ahead_bytes -= s.ahead.begin()->second.payload().size();
+      s.ahead.erase(s.ahead.begin());
+    }
+  }
+  const uint64_t seq = d.seq();
+  if (seq <= s.delivered_seq) {
+    ++rs.duplicates;
+    s.ack_dirty = true;
+    return;
+  }
+  if (seq > s.delivered_seq + 1) {
+    if (s.ahead.count(seq)) {
+      ++rs.duplicates;
+      return;
+    }
+    if (s.ahead_bytes + d.payload().size() > options_.reorder_buffer_bytes) {
+      ++drops_.out_of_window;
+      return;
+    }
+    s.ahead_bytes += d.payload().size();
+    s.ahead.emplace(seq, std::move(d));
+    return;
+  }
+  AcceptChunk(t, origin, s, d, now);
+  while (!s.ahead.empty() && s.ahead.begin()->first == s.delivered_seq + 1) {
+    wire::Data next = std::move(s.ahead.begin()->second);
+    s.ahead_bytes -= next.payload().size();
+    s.ahead.erase(s.ahead.begin());
+    AcceptChunk(t, origin, s, next, now);
+  }
+}
+
+void TransportCore::AcceptChunk(const Topic& t, RobotId origin, InStream& s, wire::Data& d,
+                                int64_t now) {
+  s.delivered_seq = d.seq();
+  s.ack_dirty = true;
+  s.persist_dirty = true;
+  if (d.chunk_index() == 0) {
+    s.assembling.clear();
+    s.next_chunk = 0;
+    s.skipping = false;
+    if (d.message_bytes() > t.options.max_message_bytes) {
+      s.skipping = true;  // counted as oversized in HandleData
+    } else if (d.payload_version() < t.options.min_accepted_version ||
+               d.payload_version() > t.options.version) {
+      ++drops_.bad_version;
+      s.skipping = true;
+    } else {
+      s.assembling.reserve(d.message_bytes());
+    }
+  }
+  if (s.skipping) {
+    if (d.chunk_index() + 1 == d.chunk_count()) s.delivered_index = d.message_index();
+    return;
+  }
+  if (d.chunk_index() != s.next_chunk ||
+      s.assembling.size() + d.payload().size() > d.message_bytes()) {
+    ++drops_.undecodable;
+    s.skipping = true;
+    return;
+  }
+  s.assembling.insert(s.assembling.end(), d.payload().begin(), d.payload().end());
+  ++s.next_chunk;
+  if (d.chunk_index() + 1 < d.chunk_count()) return;
+  s.skipping = true;  // until the next message starts
+  if (s.assembling.size() != d.message_bytes()) {
+    ++drops_.undecodable;
+    return;
+  }
+  s.delivered_index = d.message_index();
+  Message m;
+  m.topic = t.name;
+  m.origin = origin;
+  m.destination = options_.self;
+  m.index = d.message_index();
+  m.version = d.payload_version();
+  m.sent_time_ns = d.sent_time_ns();
+  m.received_time_ns = now;
+  m.hops = d.hops();
+  m.payload = std::move(s.assembling);
+  s.assembling = {};
+  Deliver(t, std::move(m));
+}
+
+void TransportCore::ReceiveUnreliable(const Topic& t, RobotId origin, wire::Data& d, int64_t now) {
+  ReceiveStats& rs = rx_stats_[{origin, t.name}];
+  uint64_t& last = latest_rx_[{origin, t.id}];
+  uint64_t& epoch = unreliable_epoch_[{origin, t.id}];
+  if (d.stream_epoch() < epoch) {
+    ++rs.stale;
+    return;
+  }
+  if (d.stream_epoch() > epoch) {
+    epoch = d.stream_epoch();
+    last = 0;
+  }
+  if (d.message_index() <= last) {
+    ++rs.stale;
+    return;
+  }
+  if (d.payload_version() < t.options.min_accepted_version || d.payload_version() > t.options.version) {
+    ++drops_.bad_version;
+    return;
+  }
+  if (d.payload().size() != d.message_bytes()) {
+    ++drops_.undecodable;
+    return;
+  }
+  last = d.message_index();
+  Message m;
+  m.topic = t.name;
+  m.origin = origin;
+  m.destination = options_.self;
+  m.index = d.message_index();
+  m.version = d.payload_version();
+  m.sent_time_ns = d.sent_time_ns();
+  m.received_time_ns = now;
+  m.hops = d.hops();
+  m.payload.assign(d.payload().begin(), d.payload().end());
+  Deliver(t, std::move(m));
+}
+
+void TransportCore::Deliver(const Topic& t, Message m) {
+  ReceiveStats& rs = rx_stats_[{m.origin, t.name}];
+  ++rs.messages;
+  rs.bytes += m.payload.size();
+  if (m.sent_time_ns > 0 && m.received_time_ns >= m.sent_time_ns)
+    rs.delay.Add(NsToSeconds(m.received_time_ns - m.sent_time_ns));
+  ++accepted_;
+  if (t.callback) {
+    deliveries_.push_back(Delivery{&t, std::move(m)});
+    return;
+  }
+  auto& inbox = topics_[t.id].inbox;
+  if (t.options.reliability == Reliability::kUnreliableLatest) {
+    for (auto& old : inbox) {
+      if (old.origin == m.origin) {
+        old = std::move(m);
+        return;
+      }
+    }
+  }
+  if (inbox.size() >= t.options.inbox_capacity) {
+    inbox.pop_front();
+    ++drops_.inbox_overflow;
+  }
+  inbox.push_back(std::move(m));
+}
+
+void TransportCore::HandleAck(Link& l, wire::Ack& a, int64_t now) {
+  (void)l;
+  const RobotId from(a.origin()), dest(a.destination());
+  if (!links_.count(from) || (dest != options_.self && !links_.count(dest))) {
+    ++drops_.undecodable;
+    return;
+  }
+  if (dest != options_.self) {
+    if (a.hops() + 1 > options_.max_hops) {
+      ++drops_.hop_limit;
+      return;
+    }
+    a.set_hops(a.hops() + 1);
+    wire::LinkMessage out;
+    *out.mutable_ack() = std::move(a);
+    Relay(Channel::kReliable, out, dest, kNumPriorities - 1, 0, 0);
+    return;
+  }
+  for (const wire::StreamAck& sa : a.streams()) {
+    auto it = out_.find({from, sa.topic_id()});
+    if (it == out_.end() || sa.stream_epoch() != stream_epoch_) continue;
+    OutStream& s = it->second;
+    if (sa.acked_seq() <= s.acked_seq) continue;
+    if (sa.acked_seq() >= s.next_seq) {
+      ++drops_.undecodable;  // acknowledges chunks never sent
+      continue;
+    }
+    s.acked_seq = sa.acked_seq();
+    s.last_progress_ns = now;
+    size_t popped = 0;
+    while (!s.messages.empty()) {
+      OutMessage& m = s.messages.front();
+      const size_t size = m.payload->size();
+      const size_t chunk_len = (size + m.chunk_count - 1) / std::max<uint32_t>(1, m.chunk_count);
+      for (uint32_t ci = 0; ci < m.chunk_count; ++ci) {
+        if (m.first_seq + ci > s.acked_seq) break;
+        int64_t& tx = m.chunk_tx_ns[ci];
+        if (tx >= 0 && tx != std::numeric_limits<int64_t>::max()) {
+          const size_t off = std::min(size, ci * chunk_len);
+          const uint64_t len = std::min(size - off, chunk_len);
+          s.in_flight_bytes -= std::min<uint64_t>(s.in_flight_bytes, len);
+        }
+        tx = std::numeric_limits<int64_t>::max();
+      }
+      if (m.first_seq + m.chunk_count - 1 > s.acked_seq) break;
+      s.acked_index = m.index;
+      s.bytes -= size;
+      s.messages.pop_front();
+      ++popped;
+    }
+    s.first_unsent = s.first_unsent > popped ? s.first_unsent - popped : 0;
+    PersistAck(s);
+  }
+}
+
+}  // namespace chorus::comms::internal
