@@ -5,5 +5,12 @@ chorus_add_library(graph
   DEPS chorus::geometry chorus::common)
 
 chorus_add_test(test_graph
-  SOURCES tests/g2o_test.cpp
+  SOURCES tests/g2o_test.cpp tests/toro_test.cpp tests/kimera_csv_test.cpp
+          tests/g2o_dir_test.cpp tests/io_test.cpp tests/split_test.cpp tests/outliers_test.cpp
+          tests/shared_data_test.cpp
+  DEPS chorus::graph)
+
+# Every reader against malformed input (its own binary so that it can also run under sanitizers).
+chorus_add_test(test_graph_malformed
+  SOURCES tests/malformed_test.cpp
   DEPS chorus::graph)

@@ -1,7 +1,5 @@
 #include "chorus/graph/chaining.h"
 
-#include <deque>
-#include <limits>
 #include <unordered_map>
 
 #include "chorus/common/log.h"
@@ -17,6 +15,10 @@ std::set<GlobalPoseId> ReferencedPoses(const PoseGraph& graph) {
   return out;
 }
 
+// The spanning tree keeps every chain of known inliers (odometry) intact: when a pose is reached,
+// the whole known-inlier component around it is filled from it through known-inlier edges before
+// any other edge is followed, so each component is entered through exactly one other edge (a
+// loop closure, maybe an outlier) and its internal shape is the odometry's.
 Status InitializeMissingPosesByChaining(PoseGraph* graph,
                                         const std::set<GlobalPoseId>& referenced) {
   std::set<GlobalPoseId> todo;
@@ -24,7 +26,7 @@ Status InitializeMissingPosesByChaining(PoseGraph* graph,
     if (!graph->HasPose(id)) todo.insert(id);
   if (todo.empty()) return Status::Ok();
 
-  // Adjacency: (measurement index, forward?) per pose.
+  // Adjacency: (measurement index, forward?) per pose, in measurement order.
   std::unordered_map<GlobalPoseId, std::vector<std::pair<size_t, bool>>> adj;
   for (size_t i = 0; i < graph->measurements.size(); ++i) {
     const Measurement& m = graph->measurements[i];
@@ -35,66 +37,58 @@ Status InitializeMissingPosesByChaining(PoseGraph* graph,
     adj[m.to].push_back({i, false});
   }
 
-  // 0-1 Dijkstra over the number of edges that are not known inliers: a pose takes its guess
-  // from the parent that reaches it through the fewest untrusted edges, so every robot's odometry
-  // chain stays intact and each loop closure used costs one. A pose is final when popped.
-  struct Parent {
-    size_t measurement;
-    bool forward;  // parent is measurement.from
-    GlobalPoseId pose;
+  std::vector<GlobalPoseId> order;  // poses with a value, in the order they got it
+  auto set_from = [&](const GlobalPoseId& cur, size_t mi, bool forward) {
+    const Measurement& m = graph->measurements[mi];
+    const GlobalPoseId next = forward ? m.to : m.from;
+    const Pose3& T_cur = graph->pose(cur);
+    graph->poses[next].T_world_body =
+        forward ? T_cur * m.T_from_to : T_cur * m.T_from_to.Inverse();
+    todo.erase(next);
+    order.push_back(next);
+    return next;
   };
-  constexpr size_t kUnreached = std::numeric_limits<size_t>::max();
-  std::unordered_map<GlobalPoseId, size_t> dist;
-  std::unordered_map<GlobalPoseId, Parent> parent;
-  std::set<GlobalPoseId> done;
-  std::deque<GlobalPoseId> queue;
-  auto distance = [&](const GlobalPoseId& id) {
-    auto it = dist.find(id);
-    return it == dist.end() ? kUnreached : it->second;
-  };
-  auto run = [&]() {
-    while (!queue.empty()) {
-      const GlobalPoseId cur = queue.front();
-      queue.pop_front();
-      if (!done.insert(cur).second) continue;
-      if (auto it = parent.find(cur); it != parent.end() && todo.count(cur)) {
-        const Measurement& m = graph->measurements[it->second.measurement];
-        const Pose3& T_parent = graph->pose(it->second.pose);
-        graph->poses[cur].T_world_body =
-            it->second.forward ? T_parent * m.T_from_to : T_parent * m.T_from_to.Inverse();
-        todo.erase(cur);
-      }
-      const size_t d = dist[cur];
+  // Fills the known-inlier component of `seed` (which has a value) breadth first.
+  auto fill_component = [&](const GlobalPoseId& seed) {
+    std::vector<GlobalPoseId> stack{seed};
+    for (size_t k = 0; k < stack.size(); ++k) {
+      const GlobalPoseId cur = stack[k];
       for (const auto& [mi, forward] : adj[cur]) {
         const Measurement& m = graph->measurements[mi];
         const GlobalPoseId next = forward ? m.to : m.from;
-        if (done.count(next) || !todo.count(next)) continue;
-        const size_t w = m.known_inlier ? 0 : 1;
-        if (d + w >= distance(next)) continue;
-        dist[next] = d + w;
-        parent[next] = Parent{mi, forward, cur};
-        if (w == 0) queue.push_front(next);
-        else queue.push_back(next);
+        if (!m.known_inlier || !todo.count(next)) continue;
+        stack.push_back(set_from(cur, mi, forward));
       }
     }
   };
-  for (const auto& [id, node] : graph->poses) {
-    dist[id] = 0;
-    queue.push_back(id);
-  }
-  run();
+
+  for (const auto& [id, node] : graph->poses) order.push_back(id);
+  const size_t existing = order.size();
+  for (size_t k = 0; k < existing; ++k) fill_component(order[k]);
   size_t components = 0;
-  while (!todo.empty()) {
+  size_t next_to_expand = 0;
+  while (true) {
+    for (; next_to_expand < order.size(); ++next_to_expand) {
+      const GlobalPoseId cur = order[next_to_expand];
+      for (const auto& [mi, forward] : adj[cur]) {
+        const Measurement& m = graph->measurements[mi];
+        const GlobalPoseId next = forward ? m.to : m.from;
+        if (!todo.count(next)) continue;
+        fill_component(set_from(cur, mi, forward));
+      }
+    }
+    if (todo.empty()) break;
     const GlobalPoseId root = *todo.begin();
     todo.erase(todo.begin());
     graph->poses[root].T_world_body = Pose3::Identity();
-    dist[root] = 0;
-    queue.push_back(root);
+    order.push_back(root);
+    fill_component(root);
     ++components;
-    run();
   }
-  if (components > 1)
-    Log().info("initial guess by chaining: {} disconnected components", components);
+  if (components > 1 || (components == 1 && existing > 0))
+    Log().info("initial guess by chaining: {} component(s) without a known pose, rooted at "
+               "identity",
+               components);
   return Status::Ok();
 }
 

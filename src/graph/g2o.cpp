@@ -292,16 +292,12 @@ Status WriteG2oPart(const PoseGraph& part, const PoseGraph& whole, std::ostream&
                              "); use Symbol keys");
     if (id.pose.value() > kMaxPoseIndex)
       return InvalidArgument("pose " + id.ToString() + " has an index above 2^56 - 1");
-    if (options.key_format == KeyFormat::kSymbol) {
-      const int64_t letter = static_cast<unsigned char>(options.symbol_first_letter) +
-                             static_cast<int64_t>(id.robot.value());
-      const bool lower = options.symbol_first_letter >= 'a' && options.symbol_first_letter <= 'z';
-      if (letter > (lower ? 'z' : 'Z') || id.robot.value() > 25)
-        return InvalidArgument("robot " + std::to_string(id.robot.value()) +
-                               " has no Symbol letter (robots 0.." +
-                               std::to_string((lower ? 'z' : 'Z') - options.symbol_first_letter) +
-                               " with first letter '" + options.symbol_first_letter + "')");
-    }
+    if (options.key_format == KeyFormat::kSymbol &&
+        id.robot.value() >= NumSymbolRobots(options.symbol_first_letter))
+      return InvalidArgument("robot " + std::to_string(id.robot.value()) +
+                             " has no Symbol letter (" +
+                             std::to_string(NumSymbolRobots(options.symbol_first_letter)) +
+                             " robots with first letter '" + options.symbol_first_letter + "')");
   }
   for (const Measurement& m : part.measurements)
     if (!whole.HasPose(m.from) || !whole.HasPose(m.to))

@@ -21,10 +21,9 @@ std::optional<uint64_t> RobotOfFileName(const std::string& name, char first_lett
       std::all_of(stem.begin(), stem.end(), [](char c) { return c >= '0' && c <= '9'; }))
     return std::stoull(stem);
   if (stem.size() == 7 && stem.rfind("robot_", 0) == 0) {
-    const char c = stem[6];
-    const bool lower = first_letter >= 'a' && first_letter <= 'z';
-    const char last = lower ? 'z' : 'Z';
-    if (c >= first_letter && c <= last) return static_cast<uint64_t>(c - first_letter);
+    const uint64_t letter = static_cast<unsigned char>(stem[6]);
+    if (auto id = FromSymbolKey(letter << kSymbolIndexBits, first_letter))
+      return id->robot.value();
   }
   return std::nullopt;
 }

@@ -40,12 +40,18 @@ struct GlobalPoseId {
 };
 
 // gtsam::Symbol keys as used by Kimera-Multi and distributed-mapper: a character in the top
-// byte ('a' + robot) and the pose index in the low 56 bits.
+// byte and the pose index in the low 56 bits. Robots map to the 52-letter sequence a..z A..Z
+// starting at `first_letter` (distributed-mapper's convention: with 'a', robots 0..25 are a..z
+// and robots 26..51 are A..Z; with 'A', robots 0..25 are A..Z).
 constexpr int kSymbolIndexBits = 56;
 constexpr uint64_t kSymbolIndexMask = (uint64_t{1} << kSymbolIndexBits) - 1;
+// Number of robots that have a letter for this first letter (52 for 'a', 26 for 'A', 0 if it is
+// not a letter).
+uint32_t NumSymbolRobots(char first_letter = 'a');
+// CHECKs that the robot has a letter (robot < NumSymbolRobots(first_letter)).
 uint64_t ToSymbolKey(GlobalPoseId id, char first_letter = 'a');
-// Decodes a key whose top byte is a letter ('a'..'z' or 'A'..'Z'); nullopt otherwise.
-// `first_letter` is the letter of robot 0.
+// Decodes a key whose top byte is a letter ('a'..'z' or 'A'..'Z'); nullopt otherwise or when the
+// letter comes before `first_letter` in the sequence.
 std::optional<GlobalPoseId> FromSymbolKey(uint64_t key, char first_letter = 'a');
 bool LooksLikeSymbolKey(uint64_t key);
 
