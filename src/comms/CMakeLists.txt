@@ -3,7 +3,13 @@
 chorus_add_library(comms
   SOURCES types.cpp auth.cpp frame.cpp faults.cpp scenario.cpp roster.cpp stats.cpp
           routing.cpp state_store.cpp wire_check.cpp core.cpp core_send.cpp core_receive.cpp
-          memory_transport.cpp
+          memory_transport.cpp enet_transport.cpp net_util.cpp
   DEPS chorus::graph chorus::common
-  PRIVATE_DEPS PkgConfig::SODIUM yaml-cpp nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS PkgConfig::ENET PkgConfig::SODIUM yaml-cpp nlohmann_json::nlohmann_json)
 chorus_add_proto(chorus_comms FILES ${CMAKE_CURRENT_SOURCE_DIR}/proto/chorus/comms/wire.proto)
+
+chorus_add_test(test_comms
+  SOURCES tests/memory_transport_test.cpp tests/enet_transport_test.cpp tests/units_test.cpp
+  DEPS chorus::comms
+  LABELS comms)
+target_include_directories(test_comms PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

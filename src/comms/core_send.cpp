@@ -207,6 +207,10 @@ void TransportCore::Schedule(Link& l, int64_t now) {
 }
 
 bool TransportCore::SendNextChunk(Link& l, int priority, int64_t now) {
+  // Among this priority's streams routed over `l`, the chunk published first goes first.
+  OutStream* best = nullptr;
+  size_t best_mi = 0;
+  uint32_t best_ci = 0;
   for (auto& [key, s] : out_) {
     if (s.messages.empty()) continue;
     Topic* t = FindTopic(s.topic_id);
@@ -214,48 +218,57 @@ bool TransportCore::SendNextChunk(Link& l, int priority, int64_t now) {
     auto hop = next_hops_.find(s.dest);
     if (hop == next_hops_.end() || hop->second != l.peer) continue;
     if (s.in_flight_bytes >= options_.stream_window_bytes) continue;
-    for (size_t mi = s.first_unsent; mi < s.messages.size(); ++mi) {
-      OutMessage& m = s.messages[mi];
-      const size_t size = m.payload->size();
-      const size_t chunk_len = (size + m.chunk_count - 1) / std::max<uint32_t>(1, m.chunk_count);
+    bool found = false;
+    for (size_t mi = s.first_unsent; mi < s.messages.size() && !found; ++mi) {
+      const OutMessage& m = s.messages[mi];
+      if (best && m.sent_time_ns >= best->messages[best_mi].sent_time_ns) break;
       for (uint32_t ci = 0; ci < m.chunk_count; ++ci) {
-        int64_t& tx = m.chunk_tx_ns[ci];
-        if (tx >= 0) continue;  // sent and not re-marked, or acknowledged
-        const size_t off = std::min(size, ci * chunk_len);
-        const size_t len = std::min(size - off, chunk_len);
-        if (!BudgetAllows(l, s.topic_id, len + 128, now)) return false;
-        wire::LinkMessage msg;
-        wire::Data* d = msg.mutable_data();
-        d->set_origin(options_.self.value());
-        d->set_destination(s.dest.value());
-        d->set_topic_id(s.topic_id);
-        d->set_reliable(true);
-        d->set_priority(static_cast<uint32_t>(priority));
-        d->set_stream_epoch(stream_epoch_);
-        d->set_seq(m.first_seq + ci);
-        d->set_base_seq(s.messages.front().first_seq);
-        d->set_message_index(m.index);
-        d->set_chunk_index(ci);
-        d->set_chunk_count(m.chunk_count);
-        d->set_message_bytes(size);
-        d->set_payload_version(m.version);
-        d->set_sent_time_ns(m.sent_time_ns);
-        d->set_payload(m.payload->data() + off, len);
-        if (!SendBody(l, Channel::kReliable, false, msg.SerializeAsString(), s.topic_id)) return false;
-        const bool resend = tx == -2;
-        tx = now;
-        s.in_flight_bytes += len;
-        auto name = t->name;
-        SendStats& st = tx_stats_[{s.dest, name}];
-        ++st.chunks_sent;
-        if (resend) ++st.chunks_retransmitted;
-        if (s.in_flight_bytes == len) s.last_progress_ns = now;
-        return true;
+        if (m.chunk_tx_ns[ci] >= 0) continue;  // sent and not re-marked, or acknowledged
+        best = &s;
+        best_mi = mi;
+        best_ci = ci;
+        found = true;
+        break;
       }
-      if (mi == s.first_unsent) ++s.first_unsent;
+      if (!found && mi == s.first_unsent) ++s.first_unsent;
     }
   }
-  return false;
+  if (!best) return false;
+  OutStream& s = *best;
+  OutMessage& m = s.messages[best_mi];
+  const Topic* t = FindTopic(s.topic_id);
+  const size_t size = m.payload->size();
+  const size_t chunk_len = (size + m.chunk_count - 1) / std::max<uint32_t>(1, m.chunk_count);
+  const size_t off = std::min(size, best_ci * chunk_len);
+  const size_t len = std::min(size - off, chunk_len);
+  if (!BudgetAllows(l, s.topic_id, len + 128, now)) return false;
+  wire::LinkMessage msg;
+  wire::Data* d = msg.mutable_data();
+  d->set_origin(options_.self.value());
+  d->set_destination(s.dest.value());
+  d->set_topic_id(s.topic_id);
+  d->set_reliable(true);
+  d->set_priority(static_cast<uint32_t>(priority));
+  d->set_stream_epoch(stream_epoch_);
+  d->set_seq(m.first_seq + best_ci);
+  d->set_base_seq(s.messages.front().first_seq);
+  d->set_message_index(m.index);
+  d->set_chunk_index(best_ci);
+  d->set_chunk_count(m.chunk_count);
+  d->set_message_bytes(size);
+  d->set_payload_version(m.version);
+  d->set_sent_time_ns(m.sent_time_ns);
+  d->set_payload(m.payload->data() + off, len);
+  if (!SendBody(l, Channel::kReliable, false, msg.SerializeAsString(), s.topic_id)) return false;
+  int64_t& tx = m.chunk_tx_ns[best_ci];
+  const bool resend = tx == -2;
+  tx = now;
+  if (s.in_flight_bytes == 0) s.last_progress_ns = now;
+  s.in_flight_bytes += len;
+  SendStats& st = tx_stats_[{s.dest, t->name}];
+  ++st.chunks_sent;
+  if (resend) ++st.chunks_retransmitted;
+  return true;
 }
 
 void TransportCore::MarkForResend(RobotId dest) {

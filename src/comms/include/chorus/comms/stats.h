@@ -101,6 +101,10 @@ struct StatsSnapshot {
   // Host-level socket counters of the driver (ENet: host->totalSentData etc.).
   uint64_t host_bytes_sent = 0, host_datagrams_sent = 0;
   uint64_t host_bytes_received = 0, host_datagrams_received = 0;
+  // ENet: bytes of connection requests sent before the remote assigned the link an id (not in
+  // any link's socket_bytes_sent; host_bytes_sent = sum over links + this).
+  uint64_t host_unattributed_bytes_sent = 0;
+  uint16_t host_port = 0;  // the UDP port the host is bound to (ENet)
   uint64_t restarts_seen = 0;
   uint64_t routes_changed = 0;
 };
