@@ -6,7 +6,7 @@
 #include <system_error>
 
 #include "chorus/common/log.h"
-#include "chorus/graph/g2o.h"
+#include "chorus/graph/io.h"
 
 namespace chorus::eval {
 
@@ -85,6 +85,16 @@ Trajectory ToTrajectory(const std::vector<TrajectorySample>& samples) {
 
 namespace {
 
+bool HasRobotTumFiles(const std::filesystem::path& dir) {
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    RobotId robot;
+    if (entry.is_regular_file() && ParseRobotTrajectoryFileName(entry.path().filename(), &robot))
+      return true;
+  }
+  return false;
+}
+
 Result<TeamTrajectory> LoadDirectory(const std::filesystem::path& dir) {
   std::error_code ec;
   std::map<RobotId, std::filesystem::path> files;
@@ -115,11 +125,19 @@ Result<TeamTrajectory> LoadTeamTrajectory(const std::string& path) {
   std::error_code ec;
   const std::filesystem::path p(path);
   if (!std::filesystem::exists(p, ec)) return NotFound(path + ": no such file or directory");
-  if (std::filesystem::is_directory(p, ec)) return LoadDirectory(p);
-  if (p.extension() == ".g2o") {
-    CHORUS_ASSIGN_OR_RETURN(PoseGraph graph, ReadG2o(path));
-    if (graph.poses.empty()) return ParseError(path + ": graph has no poses");
-    return FromPoseGraph(graph, path);
+  const std::string ext = p.extension().string();
+  const bool is_dir = std::filesystem::is_directory(p, ec);
+  if (is_dir && HasRobotTumFiles(p)) return LoadDirectory(p);
+  if (is_dir || ext == ".g2o" || ext == ".graph" || ext == ".toro" || ext == ".csv") {
+    auto graph = ReadPoseGraph(path);
+    if (!graph.ok()) {
+      if (is_dir)
+        return NotFound(path + ": neither robot<K>.tum trajectories nor a pose graph (" +
+                        graph.status().message() + ")");
+      return graph.status();
+    }
+    if (graph->poses.empty()) return ParseError(path + ": graph has no poses");
+    return FromPoseGraph(*graph, path);
   }
   CHORUS_ASSIGN_OR_RETURN(Trajectory trajectory, ReadTum(path));
   return FromTrajectory(trajectory, RobotId(0), path);

@@ -8,8 +8,9 @@
 //    robot0.tum, robot1.tum, ...); other files in the directory are ignored;
 //  - in a TUM file the pose id of a row is its 0-based row index (comments and blank lines do
 //    not count), so a TUM trajectory written in PoseId order can be matched by id to a graph;
-//  - a `.g2o` file is a pose graph: robots and pose ids come from its keys and it has no
-//    timestamps;
+//  - a pose graph (`.g2o`, `.graph`/`.toro`, Kimera `.csv`, or a directory that
+//    chorus/graph/io.h reads, such as robot<K>/measurements.csv) gives robots and pose ids from
+//    its keys and has no timestamps;
 //  - any other file is a single TUM trajectory of robot 0.
 
 #include <map>
@@ -54,7 +55,7 @@ TeamTrajectory FromTrajectory(const Trajectory& trajectory, RobotId robot,
 // Back to per-robot TUM trajectories (samples without timestamps get t = id seconds).
 Trajectory ToTrajectory(const std::vector<TrajectorySample>& samples);
 
-// Reads a TUM file, a directory of robot<K>.tum files or a g2o graph (see the top of this file).
+// Reads a TUM file, a directory of robot<K>.tum files or a pose graph (see the top of this file).
 Result<TeamTrajectory> LoadTeamTrajectory(const std::string& path);
 // Writes robot<K>.tum for every robot into `dir` (created if missing).
 Status WriteTeamTrajectory(const TeamTrajectory& team, const std::string& dir);
