@@ -1,0 +1,258 @@
+#include "chorus/distributed/agent.h"
+
+#include "agent_impl.h"
+#include "chorus/common/log.h"
+#include "chorus/common/timer.h"
+#include "frame_init.h"
+
+namespace chorus::distributed {
+
+Agent::Impl::Impl(RobotId id, const BackendOptions& o)
+    : self(id), options(o), kernel(MakeGncKernel(o.robust)) {}
+
+void Agent::Impl::Drop(const std::string& why) {
+  ++dropped;
+  last_drop = why;
+  Log().debug("robot {}: dropped message: {}", self.value(), why);
+}
+
+void Agent::Impl::RebuildEdgeIndex() {
+  edge_index.clear();
+  const std::vector<EdgeKey> keys = EdgeKeys(graph);
+  for (size_t k = 0; k < keys.size(); ++k) edge_index[keys[k]] = k;
+}
+
+double Agent::Impl::NoiseBound() const { return NoiseBoundChi2(options.gnc, graph.planar); }
+
+Agent::Agent(RobotId id, const BackendOptions& options)
+    : impl_(std::make_unique<Impl>(id, options)) {
+  impl_->in_global = id == RobotId(0);
+}
+Agent::~Agent() = default;
+Agent::Agent(Agent&&) noexcept = default;
+Agent& Agent::operator=(Agent&&) noexcept = default;
+
+Status Agent::SetGraph(const PoseGraph& graph, bool in_global_frame) {
+  Impl& s = *impl_;
+  if (s.role != Role::kIdle) return FailedPrecondition("cannot replace the graph during a round");
+  for (const auto& [id, node] : graph.poses)
+    if (id.robot != s.self)
+      return InvalidArgument("pose " + id.ToString() + " does not belong to robot " +
+                             std::to_string(s.self.value()));
+  for (size_t k = 0; k < graph.measurements.size(); ++k) {
+    const Measurement& m = graph.measurements[k];
+    if (m.from.robot != s.self && m.to.robot != s.self)
+      return InvalidArgument("measurement " + std::to_string(k) + " does not touch robot " +
+                             std::to_string(s.self.value()));
+    const GlobalPoseId& own = m.from.robot == s.self ? m.from : m.to;
+    if (!graph.HasPose(own)) return NotFound("measurement " + std::to_string(k) +
+                                             " refers to missing pose " + own.ToString());
+    if (m.from.robot == s.self && m.to.robot == s.self && !graph.HasPose(m.to))
+      return NotFound("measurement " + std::to_string(k) + " refers to missing pose " +
+                      m.to.ToString());
+  }
+  s.graph = graph;
+  s.in_global = in_global_frame || s.self == RobotId(0);
+  s.T_world_local = Pose3::Identity();
+  s.RebuildEdgeIndex();
+  ++s.graph_version;
+  ++s.poses_version;
+  return Status::Ok();
+}
+
+Status Agent::AddPose(const GlobalPoseId& id, const Pose3& T_odom_body, int64_t t_ns) {
+  Impl& s = *impl_;
+  if (id.robot != s.self) return InvalidArgument("pose " + id.ToString() + " is not own");
+  if (s.graph.HasPose(id)) return InvalidArgument("pose " + id.ToString() + " exists already");
+  if (!T_odom_body.AllFinite()) return InvalidArgument("pose " + id.ToString() + " is not finite");
+  if (s.role == Role::kMember) return FailedPrecondition("poses are added between rounds");
+  Pose3 T = s.in_global ? s.T_world_local * T_odom_body : T_odom_body;
+  // Place it relative to the latest estimate of the previous pose, through the odometry.
+  auto it = s.graph.poses.lower_bound(id);
+  if (it != s.graph.poses.begin()) {
+    auto prev = std::prev(it);
+    if (prev->first.robot == s.self) {
+      for (const Measurement& m : s.graph.measurements)
+        if (m.IsOdometry() && m.from == prev->first && m.to == id) {
+          T = prev->second.T_world_body * m.T_from_to;
+          break;
+        }
+    }
+  }
+  s.graph.poses[id] = {T, t_ns};
+  ++s.graph_version;
+  ++s.poses_version;
+  return Status::Ok();
+}
+
+Status Agent::AddMeasurement(const Measurement& m) {
+  Impl& s = *impl_;
+  if (s.role == Role::kMember) return FailedPrecondition("measurements are added between rounds");
+  if (m.from.robot != s.self && m.to.robot != s.self)
+    return InvalidArgument("measurement " + m.from.ToString() + " -> " + m.to.ToString() +
+                           " does not touch robot " + std::to_string(s.self.value()));
+  std::string why;
+  if (!m.T_from_to.AllFinite() || !IsValidInformation(m.information, &why))
+    return InvalidArgument("measurement " + m.from.ToString() + " -> " + m.to.ToString() + ": " +
+                           (why.empty() ? "not finite" : why));
+  for (const GlobalPoseId& id : {m.from, m.to})
+    if (id.robot == s.self && !s.graph.HasPose(id))
+      return NotFound("measurement refers to missing pose " + id.ToString());
+  s.graph.measurements.push_back(m);
+  s.RebuildEdgeIndex();
+  ++s.graph_version;
+  return Status::Ok();
+}
+
+void Agent::SetReachable(const std::set<RobotId>& robots, double now_s) {
+  Timer t;
+  Impl& s = *impl_;
+  std::set<RobotId> r = robots;
+  r.erase(s.self);
+  for (RobotId p : r)
+    if (!s.reachable.count(p)) {
+      s.poses_sent.erase(p);  // newly reachable: resend
+      s.reachable_since[p] = now_s;
+    }
+  s.reachable = std::move(r);
+  s.CheckRoundTimeouts(now_s);
+  s.compute_s += t.ElapsedSeconds();
+}
+
+void Agent::Handle(const Envelope& e, double now_s) {
+  Timer t;
+  Impl& s = *impl_;
+  if (e.to != s.self) {
+    s.Drop("message for robot " + std::to_string(e.to.value()));
+  } else if (e.from == s.self) {
+    s.Drop("message from itself");
+  } else {
+    std::visit(
+        [&](const auto& m) {
+          using T = std::decay_t<decltype(m)>;
+          if constexpr (std::is_same_v<T, StatusMsg>) s.OnStatus(m, now_s);
+          else if constexpr (std::is_same_v<T, PublicPosesMsg>) s.OnPublicPoses(m, now_s);
+          else if constexpr (std::is_same_v<T, RoundProposalMsg>) s.OnProposal(m, now_s);
+          else if constexpr (std::is_same_v<T, RoundReplyMsg>) s.OnReply(m, now_s);
+          else if constexpr (std::is_same_v<T, RoundStartMsg>) s.OnRoundStart(m, now_s);
+          else if constexpr (std::is_same_v<T, ReportMsg>) s.OnReport(m, now_s);
+          else if constexpr (std::is_same_v<T, CommandMsg>) s.OnCommand(m, now_s);
+          else if constexpr (std::is_same_v<T, WeightsMsg>) s.OnWeights(m);
+        },
+        e.message);
+  }
+  s.compute_s += t.ElapsedSeconds();
+}
+
+void Agent::Tick(double now_s) {
+  Timer t;
+  Impl& s = *impl_;
+  if (now_s - s.last_status_s >= s.options.status_period_s) {
+    s.BroadcastStatus(now_s);
+    s.SendPublicPoses(now_s, false);
+    s.last_status_s = now_s;
+  }
+  if (!s.in_global && s.frame_data_changed) s.TryFrameInit();
+  s.CheckRoundTimeouts(now_s);
+  if (s.role == Role::kIdle) s.MaybePropose(now_s);
+  s.compute_s += t.ElapsedSeconds();
+}
+
+std::vector<Envelope> Agent::TakeOutbox() { return std::exchange(impl_->outbox, {}); }
+RobotId Agent::id() const { return impl_->self; }
+bool Agent::in_global_frame() const { return impl_->in_global; }
+Pose3 Agent::T_world_local() const { return impl_->T_world_local; }
+const PoseGraph& Agent::graph() const { return impl_->graph; }
+bool Agent::in_round() const { return impl_->role == Role::kMember; }
+const std::vector<RoundSummary>& Agent::led_rounds() const { return impl_->led; }
+double Agent::compute_s() const { return impl_->compute_s; }
+uint64_t Agent::dropped_messages() const { return impl_->dropped; }
+const std::string& Agent::last_drop_reason() const { return impl_->last_drop; }
+
+void Agent::Impl::BroadcastStatus(double /*now*/) {
+  StatusMsg st;
+  st.robot = self;
+  st.in_global_frame = in_global;
+  st.num_poses = static_cast<uint32_t>(graph.poses.size());
+  st.graph_version = graph_version;
+  st.round_id = role == Role::kMember || role == Role::kReserved ? round.id : 0;
+  for (RobotId p : reachable) Send(p, st);
+}
+
+void Agent::Impl::SendPublicPoses(double /*now*/, bool force) {
+  if (!in_global) return;  // local-frame poses are of no use to others
+  for (RobotId p : reachable) {
+    if (!force && poses_sent.count(p) && poses_sent[p] == poses_version) continue;
+    const std::vector<GlobalPoseId> shared = LocalProblem::PosesSharedWith(self, graph, p);
+    if (shared.empty()) continue;
+    PublicPosesMsg msg;
+    msg.robot = self;
+    msg.in_global_frame = true;
+    for (const GlobalPoseId& id : shared) msg.poses.push_back({id, graph.pose(id)});
+    Send(p, std::move(msg));
+    poses_sent[p] = poses_version;
+  }
+}
+
+void Agent::Impl::OnStatus(const StatusMsg& m, double now) {
+  if (m.robot.value() == self.value()) return Drop("status claims to be from this robot");
+  PeerInfo& p = peers[m.robot];
+  p.status = m;
+  p.has_status = true;
+  p.last_seen_s = now;
+}
+
+void Agent::Impl::OnPublicPoses(const PublicPosesMsg& m, double now) {
+  for (const auto& [id, T] : m.poses) {
+    if (id.robot != m.robot) return Drop("public poses of robot " + std::to_string(m.robot.value()) +
+                                         " include another robot's pose " + id.ToString());
+    if (!T.AllFinite()) return Drop("public pose " + id.ToString() + " is not finite");
+  }
+  peers[m.robot].last_seen_s = now;
+  if (m.round_id != 0) {
+    if ((role != Role::kMember) || m.round_id != round.id)
+      return Drop("public poses for round " + std::to_string(m.round_id) + " not joined");
+    for (const auto& [id, T] : m.poses) round.ghosts[id] = T;
+    round.ghosts_received.insert(m.robot);
+    MaybeBuildProblem(now);
+    return;
+  }
+  if (!m.in_global_frame) return;
+  for (const auto& [id, T] : m.poses) global_neighbor_poses[id] = T;
+  frame_data_changed = true;
+}
+
+void Agent::Impl::OnWeights(const WeightsMsg& m) {
+  for (const auto& [key, w] : m.weights) {
+    if (std::min(key.from.robot, key.to.robot) != m.owner)
+      return Drop("weights message from a robot that does not own measurement " +
+                  key.from.ToString() + " -> " + key.to.ToString());
+    if (!(w >= 0.0 && w <= 1.0)) return Drop("weight outside [0, 1]");
+  }
+  for (const auto& [key, w] : m.weights) {
+    auto it = edge_index.find(key);
+    if (it == edge_index.end()) continue;  // a measurement this robot does not have (yet)
+    graph.measurements[it->second].weight = w;
+  }
+}
+
+void Agent::Impl::TryFrameInit() {
+  frame_data_changed = false;
+  auto est = EstimateFrame(self, graph, global_neighbor_poses, options.frame_init);
+  if (!est.ok()) {
+    Log().warn("robot {}: frame initialization failed: {}", self.value(), est.status().ToString());
+    return;
+  }
+  if (!est->accepted) {
+    Log().debug("robot {}: frame initialization: {}", self.value(), est->message);
+    return;
+  }
+  T_world_local = est->T_world_local;
+  for (auto& [id, node] : graph.poses) node.T_world_body = T_world_local * node.T_world_body;
+  in_global = true;
+  ++graph_version;
+  ++poses_version;
+  Log().info("robot {}: in the global frame ({})", self.value(), est->message);
+}
+
+}  // namespace chorus::distributed

@@ -1,0 +1,111 @@
+#pragma once
+// Private: the state behind distributed::Agent (agent.cpp: graph, status, frame
+// initialization, message dispatch; agent_round.cpp: rounds).
+
+#include <limits>
+#include <map>
+#include <memory>
+#include <optional>
+#include <set>
+#include <vector>
+
+#include "chorus/distributed/agent.h"
+#include "local_problem.h"
+#include "round_solver.h"
+
+namespace chorus::distributed {
+
+constexpr double kNever = -std::numeric_limits<double>::infinity();
+
+struct PeerInfo {
+  StatusMsg status;
+  bool has_status = false;
+  double last_seen_s = kNever;
+};
+
+enum class Role { kIdle, kProposing, kReserved, kMember };
+
+struct Round {
+  uint64_t id = 0;
+  RobotId leader;
+  std::set<RobotId> members;
+  double last_activity_s = kNever;
+  // Ghosts: other members' poses the measurements this robot owns touch.
+  std::set<RobotId> ghost_sources, ghosts_received;
+  std::map<GlobalPoseId, Pose3> ghosts;
+  std::optional<LocalProblem> problem;
+  uint32_t iteration = 0;  // of the last report sent
+  // Leader only.
+  std::set<RobotId> invited, accepted, declined;
+  std::unique_ptr<RoundSolver> solver;
+  std::map<RobotId, ReportMsg> reports;
+  RoundSummary summary;
+};
+
+struct Agent::Impl {
+  RobotId self;
+  BackendOptions options;
+  std::unique_ptr<GncKernel> kernel;
+  PoseGraph graph;
+  std::map<EdgeKey, size_t> edge_index;
+  bool in_global = false;
+  Pose3 T_world_local;
+  uint64_t graph_version = 0;  // changes of structure (poses, measurements)
+  uint64_t poses_version = 0;  // changes of estimates (also after rounds)
+
+  std::set<RobotId> reachable;
+  std::map<RobotId, double> reachable_since;
+  std::map<RobotId, PeerInfo> peers;
+  std::map<RobotId, uint64_t> poses_sent;  // poses_version last sent to each peer
+  std::map<GlobalPoseId, Pose3> global_neighbor_poses;  // other robots' poses in the world frame
+  bool frame_data_changed = false;
+  double last_status_s = kNever;
+
+  // Rounds.
+  Role role = Role::kIdle;
+  Round round;
+  double role_since_s = kNever;
+  double last_round_end_s = kNever;
+  uint64_t round_counter = 0;
+  std::map<RobotId, uint64_t> versions_at_last_round;  // members' graph versions
+  std::optional<Pose3> anchor_value;  // own first pose after the last round with robot 0
+  std::vector<RoundSummary> led;
+
+  std::vector<Envelope> outbox;
+  double compute_s = 0.0;
+  uint64_t dropped = 0;
+  std::string last_drop;
+
+  Impl(RobotId id, const BackendOptions& o);
+
+  void Send(RobotId to, Message m) { outbox.push_back({self, to, std::move(m)}); }
+  void Drop(const std::string& why);
+  void RebuildEdgeIndex();
+  double NoiseBound() const;
+
+  // agent.cpp
+  void BroadcastStatus(double now);
+  void SendPublicPoses(double now, bool force);
+  void TryFrameInit();
+  void OnStatus(const StatusMsg& m, double now);
+  void OnPublicPoses(const PublicPosesMsg& m, double now);
+  void OnWeights(const WeightsMsg& m);
+
+  // agent_round.cpp
+  void MaybePropose(double now);
+  void OnProposal(const RoundProposalMsg& m, double now);
+  void OnReply(const RoundReplyMsg& m, double now);
+  void StartRound(double now);
+  void OnRoundStart(const RoundStartMsg& m, double now);
+  void EnterRound(uint64_t id, RobotId leader, const std::set<RobotId>& members, double now);
+  void MaybeBuildProblem(double now);
+  void OnReport(ReportMsg m, double now);
+  void OnCommand(const CommandMsg& m, double now);
+  std::optional<ReportMsg> ExecuteCommand(const CommandMsg& m, double now);
+  void LeaderStep(double now);
+  void EndRound(const CommandMsg* final_command, RoundStopReason reason, double now);
+  void CheckRoundTimeouts(double now);
+  bool LeaderOfCluster() const;
+};
+
+}  // namespace chorus::distributed

@@ -1,0 +1,333 @@
+// Rounds of distributed::Agent: proposals, membership, iterations, timeouts.
+#include <algorithm>
+
+#include "agent_impl.h"
+#include "chorus/common/log.h"
+#include "chorus/common/timer.h"
+
+namespace chorus::distributed {
+
+bool Agent::Impl::LeaderOfCluster() const {
+  if (!in_global) return false;
+  for (RobotId p : reachable) {
+    auto it = peers.find(p);
+    if (it != peers.end() && it->second.has_status && it->second.status.in_global_frame &&
+        p < self)
+      return false;
+  }
+  return true;
+}
+
+void Agent::Impl::MaybePropose(double now) {
+  if (!LeaderOfCluster() || now - last_round_end_s < options.round_period_s) return;
+  std::set<RobotId> candidates{self};
+  for (RobotId p : reachable) {
+    auto it = peers.find(p);
+    const bool fresh = it != peers.end() && it->second.has_status &&
+                       it->second.last_seen_s >= reachable_since[p];
+    // Give a newly reachable robot time to say whether it is in the global frame.
+    if (!fresh && now - reachable_since[p] < options.peer_timeout_s) return;
+    if (!fresh) continue;
+    const StatusMsg& st = it->second.status;
+    if (st.in_global_frame && st.round_id == 0 &&
+        now - it->second.last_seen_s <= options.peer_timeout_s)
+      candidates.insert(p);
+  }
+  if (options.rounds_only_on_change) {
+    bool changed = versions_at_last_round.size() != candidates.size();
+    for (RobotId r : candidates) {
+      const uint64_t v = r == self ? graph_version : peers[r].status.graph_version;
+      auto it = versions_at_last_round.find(r);
+      if (it == versions_at_last_round.end() || it->second != v) changed = true;
+    }
+    if (!changed) return;
+  }
+  round = Round();
+  round.id = (uint64_t(self.value()) + 1) << 32 | ++round_counter;
+  round.leader = self;
+  round.invited = candidates;
+  round.invited.erase(self);
+  round.accepted = {self};
+  round.last_activity_s = now;
+  role = Role::kProposing;
+  role_since_s = now;
+  if (round.invited.empty()) return StartRound(now);
+  RoundProposalMsg p;
+  p.leader = self;
+  p.round_id = round.id;
+  p.members.assign(candidates.begin(), candidates.end());
+  for (RobotId r : round.invited) Send(r, p);
+}
+
+void Agent::Impl::OnProposal(const RoundProposalMsg& m, double now) {
+  RoundReplyMsg reply;
+  reply.robot = self;
+  reply.round_id = m.round_id;
+  reply.accept = role == Role::kIdle && in_global &&
+                 std::find(m.members.begin(), m.members.end(), self) != m.members.end();
+  // Yield to a proposal from a smaller id while proposing.
+  if (role == Role::kProposing && m.leader < self && in_global) {
+    for (RobotId r : round.invited) {
+      RoundStartMsg cancel;  // an empty member list cancels the invitation
+      cancel.leader = self;
+      cancel.round_id = round.id;
+      Send(r, cancel);
+    }
+    role = Role::kIdle;
+    reply.accept = true;
+  }
+  if (reply.accept) {
+    role = Role::kReserved;
+    role_since_s = now;
+    round = Round();
+    round.id = m.round_id;
+    round.leader = m.leader;
+  }
+  Send(m.leader, reply);
+}
+
+void Agent::Impl::OnReply(const RoundReplyMsg& m, double now) {
+  if (role != Role::kProposing || m.round_id != round.id || !round.invited.count(m.robot))
+    return Drop("reply to a proposal that is not open");
+  (m.accept ? round.accepted : round.declined).insert(m.robot);
+  if (round.accepted.size() + round.declined.size() == round.invited.size() + 1) StartRound(now);
+}
+
+void Agent::Impl::StartRound(double now) {
+  std::set<RobotId> members = round.accepted;
+  RoundStartMsg start;
+  start.leader = self;
+  start.round_id = round.id;
+  start.members.assign(members.begin(), members.end());
+  for (RobotId r : members)
+    if (r != self) Send(r, start);
+  // Decliners and the silent get an empty start: they are not in this round.
+  for (RobotId r : round.invited)
+    if (!members.count(r)) {
+      RoundStartMsg cancel;
+      cancel.leader = self;
+      cancel.round_id = round.id;
+      Send(r, cancel);
+    }
+  const uint64_t id = round.id;
+  round.solver = std::make_unique<RoundSolver>(options, NoiseBound());
+  round.summary = RoundSummary();
+  round.summary.round_id = id;
+  round.summary.leader = self;
+  round.summary.members.assign(members.begin(), members.end());
+  round.summary.start_s = now;
+  versions_at_last_round.clear();
+  for (RobotId r : members)
+    versions_at_last_round[r] = r == self ? graph_version : peers[r].status.graph_version;
+  EnterRound(id, self, members, now);
+}
+
+void Agent::Impl::OnRoundStart(const RoundStartMsg& m, double now) {
+  if (role != Role::kReserved || m.round_id != round.id || m.leader != round.leader)
+    return Drop("start of a round not reserved for");
+  if (std::find(m.members.begin(), m.members.end(), self) == m.members.end()) {
+    role = Role::kIdle;  // cancelled, or left out
+    return;
+  }
+  EnterRound(m.round_id, m.leader, {m.members.begin(), m.members.end()}, now);
+}
+
+void Agent::Impl::EnterRound(uint64_t id, RobotId leader, const std::set<RobotId>& members,
+                             double now) {
+  role = Role::kMember;
+  role_since_s = now;
+  round.id = id;
+  round.leader = leader;
+  round.members = members;
+  round.last_activity_s = now;
+  round.ghost_sources = LocalProblem::GhostSources(self, graph, members);
+  for (RobotId sink : LocalProblem::GhostSinks(self, graph, members)) {
+    PublicPosesMsg msg;
+    msg.robot = self;
+    msg.round_id = id;
+    msg.in_global_frame = true;
+    for (const GlobalPoseId& p : LocalProblem::PosesSharedWith(self, graph, sink))
+      msg.poses.push_back({p, graph.pose(p)});
+    Send(sink, std::move(msg));
+  }
+  MaybeBuildProblem(now);
+}
+
+void Agent::Impl::MaybeBuildProblem(double now) {
+  if (role != Role::kMember || round.problem) return;
+  for (RobotId r : round.ghost_sources)
+    if (!round.ghosts_received.count(r)) return;
+  std::optional<Prior> prior;
+  if (self == *round.members.begin()) {
+    const std::vector<GlobalPoseId> own = graph.PosesOf(self);
+    if (!own.empty()) {
+      Prior p;
+      p.pose = own.front();
+      p.T_world_pose = round.members.count(RobotId(0)) || !anchor_value
+                           ? graph.pose(own.front())
+                           : *anchor_value;
+      p.precision = options.prior_precision;
+      prior = p;
+    }
+  }
+  auto problem = LocalProblem::Build(self, graph, round.members, round.ghosts, prior,
+                                     options.max_elimination_degree);
+  if (!problem.ok()) {
+    Log().warn("robot {}: cannot join round {}: {}", self.value(), round.id,
+               problem.status().ToString());
+    role = Role::kIdle;
+    return;
+  }
+  round.problem = std::move(problem).value();
+  ReportMsg report =
+      round.problem->Start(true, kernel.get(), options.gnc.weight_tolerance);
+  report.round_id = round.id;
+  report.iteration = 0;
+  round.iteration = 0;
+  round.last_activity_s = now;
+  if (round.leader == self) OnReport(std::move(report), now);
+  else Send(round.leader, std::move(report));
+}
+
+void Agent::Impl::OnReport(ReportMsg m, double now) {
+  if (role != Role::kMember || round.leader != self || m.round_id != round.id)
+    return Drop("report for a round this robot does not lead");
+  if (!round.members.count(m.robot)) return Drop("report from a robot outside the round");
+  if (m.iteration != round.solver->iterations())
+    return Drop("report for iteration " + std::to_string(m.iteration) + ", expected " +
+                std::to_string(round.solver->iterations()));
+  round.reports[m.robot] = std::move(m);
+  round.last_activity_s = now;
+  if (round.reports.size() == round.members.size()) LeaderStep(now);
+}
+
+void Agent::Impl::LeaderStep(double now) {
+  // Loops only while the leader's own report completes an iteration (a round of one robot).
+  while (role == Role::kMember && round.leader == self &&
+         round.reports.size() == round.members.size()) {
+    Timer t;
+    std::map<RobotId, ReportMsg> reports = std::move(round.reports);
+    round.reports.clear();
+    auto decision = round.solver->Step(reports);
+    round.summary.leader_compute_s += t.ElapsedSeconds();
+    if (!decision.ok()) {
+      Log().warn("robot {}: round {} failed: {}", self.value(), round.id,
+                 decision.status().ToString());
+      CommandMsg abort = round.solver->AbortCommand(RoundStopReason::kNumericalFailure);
+      abort.leader = self;
+      abort.round_id = round.id;
+      for (RobotId r : round.members)
+        if (r != self) Send(r, abort);
+      return EndRound(&abort, RoundStopReason::kNumericalFailure, now);
+    }
+    CommandMsg own;
+    for (auto& [robot, command] : decision->commands) {
+      command.leader = self;
+      if (robot == self) own = command;
+      else Send(robot, std::move(command));
+    }
+    std::optional<ReportMsg> report = ExecuteCommand(own, now);
+    if (!report) return;
+    round.reports[self] = std::move(*report);
+  }
+}
+
+void Agent::Impl::OnCommand(const CommandMsg& m, double now) {
+  if (role != Role::kMember || m.round_id != round.id || m.leader != round.leader)
+    return Drop("command for a round this robot is not in");
+  if (!round.problem) return Drop("command before this robot's first report");
+  if (!m.finish && m.iteration != round.iteration)
+    return Drop("command for iteration " + std::to_string(m.iteration) + ", expected " +
+                std::to_string(round.iteration));
+  std::string why;
+  if (!round.problem->ValidCommand(m, &why)) return Drop("command: " + why);
+  std::optional<ReportMsg> report = ExecuteCommand(m, now);
+  if (report) Send(round.leader, std::move(*report));
+}
+
+std::optional<ReportMsg> Agent::Impl::ExecuteCommand(const CommandMsg& m, double now) {
+  round.last_activity_s = now;
+  if (m.finish) {
+    EndRound(&m, m.stop_reason, now);
+    return std::nullopt;
+  }
+  ReportMsg report = round.problem->Iterate(m, kernel.get(), options.gnc.weight_tolerance);
+  report.round_id = round.id;
+  report.iteration = ++round.iteration;
+  return report;
+}
+
+void Agent::Impl::EndRound(const CommandMsg* final_command, RoundStopReason reason, double now) {
+  if (round.problem) {
+    if (final_command) round.problem->Apply(*final_command);
+    round.problem->WriteBack(&graph);
+    for (auto& [other, weights] : round.problem->OwnedInterRobotWeights()) {
+      WeightsMsg w;
+      w.owner = self;
+      w.round_id = round.id;
+      w.weights = std::move(weights);
+      Send(other, std::move(w));
+    }
+    ++poses_version;
+    if (round.members.count(RobotId(0))) {
+      const std::vector<GlobalPoseId> own = graph.PosesOf(self);
+      if (!own.empty()) anchor_value = graph.pose(own.front());
+    }
+  }
+  if (round.leader == self && round.solver) {
+    RoundSummary& s = round.summary;
+    s.iterations = round.solver->iterations();
+    s.gnc_iterations = round.solver->gnc_iterations();
+    s.lm_iterations = round.solver->lm_iterations();
+    s.initial_cost = round.solver->initial_cost();
+    s.final_cost = round.solver->final_cost();
+    s.candidates = round.solver->candidates();
+    s.inliers = round.solver->inliers();
+    s.stop_reason = reason;
+    s.end_s = now;
+    led.push_back(s);
+    Log().info("robot {}: {}", self.value(), s.BriefReport());
+  }
+  role = Role::kIdle;
+  round = Round();
+  last_round_end_s = now;
+  SendPublicPoses(now, false);
+}
+
+void Agent::Impl::CheckRoundTimeouts(double now) {
+  const double timeout = options.peer_timeout_s;
+  switch (role) {
+    case Role::kIdle: return;
+    case Role::kProposing:
+      if (now - role_since_s > timeout) StartRound(now);  // go ahead with those who accepted
+      return;
+    case Role::kReserved:
+      if (now - role_since_s > 2.0 * timeout || !reachable.count(round.leader)) role = Role::kIdle;
+      return;
+    case Role::kMember: break;
+  }
+  if (round.leader == self) {
+    bool lost = false;
+    for (RobotId r : round.members)
+      if (r != self && !reachable.count(r)) lost = true;
+    if (!lost && now - round.last_activity_s <= timeout) return;
+    // A member stopped answering: end the round here; it is left out of the next one.
+    CommandMsg abort = round.solver->AbortCommand(RoundStopReason::kPeerLost);
+    abort.leader = self;
+    abort.round_id = round.id;
+    for (RobotId r : round.members)
+      if (r != self && reachable.count(r)) Send(r, abort);
+    for (RobotId r : round.members)
+      if (r != self && (!reachable.count(r) || !round.reports.count(r)))
+        peers[r].status.round_id = 1;  // treat as busy until its next status says otherwise
+    EndRound(round.problem ? &abort : nullptr, RoundStopReason::kPeerLost, now);
+    return;
+  }
+  if (!reachable.count(round.leader) || now - round.last_activity_s > timeout) {
+    Log().info("robot {}: leader {} of round {} lost", self.value(), round.leader.value(),
+               round.id);
+    EndRound(nullptr, RoundStopReason::kLeaderLost, now);
+  }
+}
+
+}  // namespace chorus::distributed

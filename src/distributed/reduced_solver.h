@@ -1,0 +1,42 @@
+#pragma once
+// Private: the cluster's assembled reduced system and its damped sparse Cholesky solve.
+
+#include <memory>
+#include <vector>
+
+#include "chorus/distributed/messages.h"
+
+namespace chorus::distributed {
+
+struct ReducedProblem {
+  struct Block {
+    int i, j;  // i < j
+    Matrix6d H;
+  };
+  std::vector<GlobalPoseId> vars;
+  std::vector<Matrix6d> diagonal;
+  std::vector<Vector6d> gradient;
+  std::vector<Block> off_diagonal;
+  double model_offset = 0.0;
+  std::vector<int> anchors;  // variables that carry the gauge prior
+
+  bool AllFinite() const;
+};
+
+class ReducedSolver {
+ public:
+  ReducedSolver();
+  ~ReducedSolver();
+  // Solves (H + lambda D + G) dx = -g, D = diag(H) clamped to [1e-6, 1e32], G a prior of
+  // `gauge_precision` on the smallest variable of every connected component without an anchor.
+  // `predicted` is the model's cost reduction for dx (eliminated variables included). Returns
+  // false when the matrix is not positive definite.
+  bool Solve(const ReducedProblem& problem, double lambda, double gauge_precision,
+             std::vector<Vector6d>* dx, double* predicted);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace chorus::distributed

@@ -1,0 +1,65 @@
+#include "chorus/distributed/summary.h"
+
+#include <sstream>
+
+#include "chorus/distributed/options.h"
+
+namespace chorus::distributed {
+
+const char* ToString(RoundStopReason reason) {
+  switch (reason) {
+    case RoundStopReason::kConverged: return "converged";
+    case RoundStopReason::kIterationLimit: return "iteration_limit";
+    case RoundStopReason::kPeerLost: return "peer_lost";
+    case RoundStopReason::kLeaderLost: return "leader_lost";
+    case RoundStopReason::kNumericalFailure: return "numerical_failure";
+  }
+  return "unknown";
+}
+
+const char* MessageName(const Message& message) {
+  static const char* names[] = {"status", "public_poses", "proposal", "reply",
+                                "start",  "report",       "command",  "weights"};
+  return names[message.index()];
+}
+
+std::string RoundSummary::BriefReport() const {
+  std::ostringstream os;
+  os << "round " << (round_id & 0xffffffffu) << " (leader " << leader.value() << ", "
+     << members.size() << " robots): " << ToString(stop_reason) << ", " << iterations
+     << " iterations (" << gnc_iterations << " GNC, " << lm_iterations << " LM), cost "
+     << initial_cost << " -> " << final_cost << ", " << inliers << "/" << candidates
+     << " loop closures kept, " << (end_s - start_s) << " s";
+  return os.str();
+}
+
+namespace {
+bool Fail(std::string* why, const std::string& msg) {
+  if (why) *why = msg;
+  return false;
+}
+}  // namespace
+
+bool FrameInitOptions::IsValid(std::string* why) const {
+  if (min_inliers < 1) return Fail(why, "frame_init.min_inliers must be >= 1");
+  return averaging.IsValid(why);
+}
+
+bool BackendOptions::IsValid(std::string* why) const {
+  if (!frame_init.IsValid(why) || !gnc.IsValid(why)) return false;
+  if (!(gradient_tolerance >= 0.0)) return Fail(why, "gradient_tolerance (eps_g) must be >= 0");
+  if (!(function_tolerance >= 0.0)) return Fail(why, "function_tolerance must be >= 0");
+  if (!(relative_change_tolerance_m > 0.0))
+    return Fail(why, "relative_change_tolerance_m (eps_rel) must be > 0");
+  if (max_solve_iterations < 1) return Fail(why, "max_solve_iterations must be >= 1");
+  if (max_iterations_per_round < 1) return Fail(why, "max_iterations_per_round must be >= 1");
+  if (max_elimination_degree < 0) return Fail(why, "max_elimination_degree must be >= 0");
+  if (!(prior_precision > 0.0)) return Fail(why, "prior_precision must be > 0");
+  if (!(initial_damping > 0.0)) return Fail(why, "initial_damping must be > 0");
+  if (!(peer_timeout_s > 0.0)) return Fail(why, "peer_timeout_s must be > 0");
+  if (!(status_period_s > 0.0)) return Fail(why, "status_period_s must be > 0");
+  if (!(round_period_s >= 0.0)) return Fail(why, "round_period_s must be >= 0");
+  return true;
+}
+
+}  // namespace chorus::distributed

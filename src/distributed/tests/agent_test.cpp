@@ -1,0 +1,162 @@
+#include <gtest/gtest.h>
+
+#include "chorus/distributed/agent.h"
+#include "chorus/distributed/driver.h"
+#include "chorus/distributed/team.h"
+#include "chorus/solver/pose_graph_solver.h"
+#include "local_problem.h"
+#include "team_fixture.h"
+
+namespace chorus::distributed {
+namespace {
+
+struct Team {
+  std::vector<Agent> agents;
+  std::vector<Agent*> ptrs() {
+    std::vector<Agent*> p;
+    for (Agent& a : agents) p.push_back(&a);
+    return p;
+  }
+  std::vector<const Agent*> cptrs() const {
+    std::vector<const Agent*> p;
+    for (const Agent& a : agents) p.push_back(&a);
+    return p;
+  }
+};
+
+Team MakeTeam(const PoseGraph& graph, const BackendOptions& options, bool local_frames) {
+  Team team;
+  for (auto& [robot, g] : PerRobotGraphs(graph)) {
+    PoseGraph local = g;
+    if (local_frames && robot != RobotId(0)) {
+      EXPECT_TRUE(ToOdometryFrame(&local, robot).ok());
+    }
+    Agent a(robot, options);
+    EXPECT_TRUE(a.SetGraph(local, !local_frames).ok());
+    team.agents.push_back(std::move(a));
+  }
+  return team;
+}
+
+double MaxPositionError(const PoseGraph& a, const PoseGraph& b) {
+  double e = 0.0;
+  for (const auto& [id, node] : a.poses)
+    e = std::max(e, (node.T_world_body.t - b.pose(id).t).norm());
+  return e;
+}
+
+SolverOptions CentralOptions(RobustKernel robust) {
+  SolverOptions o;
+  o.init = InitMethod::kGraph;
+  o.robust = robust;
+  return o;
+}
+
+TEST(Agent, LeastSquaresMatchesCentralized) {
+  const auto tp = testing::MakeTeamProblem(3, 1.5, 0.0, 1);
+  BackendOptions options;
+  options.robust = RobustKernel::kNone;
+  Team team = MakeTeam(tp.graph, options, false);
+  InMemoryDriver driver(team.ptrs());
+  driver.RunUntilQuiet(60.0);
+  const auto central = SolvePoseGraph(tp.graph, CentralOptions(RobustKernel::kNone));
+  ASSERT_TRUE(central.ok());
+  const PoseGraph est = TeamEstimate(tp.graph, team.cptrs());
+  EXPECT_LT(MaxPositionError(est, central->graph), 0.01);  // both stop at relative cost change 1e-6
+  ASSERT_FALSE(team.agents[0].led_rounds().empty());
+  const RoundSummary& r = team.agents[0].led_rounds().front();
+  EXPECT_EQ(r.members.size(), 3u);
+  EXPECT_EQ(r.stop_reason, RoundStopReason::kConverged);
+  EXPECT_LE(r.iterations, 10);
+  EXPECT_GT(driver.traffic().bytes, 0u);
+}
+
+TEST(Agent, RobustMatchesCentralizedGnc) {
+  const auto tp = testing::MakeTeamProblem(3, 1.5, 0.4, 2);
+  BackendOptions options;
+  Team team = MakeTeam(tp.graph, options, false);
+  InMemoryDriver driver(team.ptrs());
+  driver.RunUntilQuiet(120.0);
+  const auto central = SolvePoseGraph(tp.graph, CentralOptions(RobustKernel::kTls));
+  ASSERT_TRUE(central.ok());
+  const PoseGraph est = TeamEstimate(tp.graph, team.cptrs());
+  EXPECT_LT(MaxPositionError(est, central->graph), 0.02);
+  size_t same = 0, candidates = 0;
+  for (size_t k = 0; k < est.measurements.size(); ++k) {
+    if (est.measurements[k].known_inlier) continue;
+    ++candidates;
+    same += (est.measurements[k].weight > 0.5) == central->inliers[k];
+  }
+  EXPECT_EQ(same, candidates);
+  // Every injected outlier rejected.
+  for (size_t k : tp.outliers) EXPECT_LT(est.measurements[k].weight, 0.5) << k;
+  // Both robots of an inter-robot loop closure hold the owner's weight.
+  size_t checked = 0;
+  for (const Agent& a : team.agents) {
+    const std::vector<EdgeKey> keys = EdgeKeys(a.graph());
+    for (size_t k = 0; k < keys.size(); ++k) {
+      const Measurement& m = a.graph().measurements[k];
+      if (!m.IsInterRobot() || m.known_inlier) continue;
+      const Agent& owner = team.agents[std::min(m.from.robot, m.to.robot).value()];
+      const std::vector<EdgeKey> owner_keys = EdgeKeys(owner.graph());
+      const auto it = std::find(owner_keys.begin(), owner_keys.end(), keys[k]);
+      ASSERT_NE(it, owner_keys.end());
+      EXPECT_EQ(owner.graph().measurements[it - owner_keys.begin()].weight, m.weight);
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 0u);
+}
+
+TEST(Agent, FrameInitializationThenOptimization) {
+  const auto tp = testing::MakeTeamProblem(3, 1.5, 0.2, 3);
+  BackendOptions options;
+  Team team = MakeTeam(tp.graph, options, true);
+  EXPECT_FALSE(team.agents[1].in_global_frame());
+  InMemoryDriver driver(team.ptrs());
+  driver.RunUntilQuiet(120.0);
+  for (const Agent& a : team.agents) EXPECT_TRUE(a.in_global_frame()) << a.id().value();
+  const PoseGraph est = TeamEstimate(tp.graph, team.cptrs());
+  EXPECT_LT(MaxPositionError(est, tp.truth), 1.0);
+  for (size_t k : tp.outliers) EXPECT_LT(est.measurements[k].weight, 0.5) << k;
+}
+
+TEST(Agent, LostMemberEndsRoundAndRejoins) {
+  const auto tp = testing::MakeTeamProblem(3, 1.5, 0.3, 4);
+  BackendOptions options;
+  options.peer_timeout_s = 2.0;
+  Team team = MakeTeam(tp.graph, options, false);
+  InMemoryDriver driver(team.ptrs(), {0.05, 0.02, true});
+  // Robot 2 hangs as soon as the first round starts.
+  driver.Run(30.0, [&](double) { return team.agents[2].in_round(); });
+  ASSERT_TRUE(team.agents[2].in_round());
+  driver.SetResponsive(RobotId(2), false);
+  driver.Run(10.0);
+  ASSERT_FALSE(team.agents[0].led_rounds().empty());
+  EXPECT_EQ(team.agents[0].led_rounds().front().stop_reason, RoundStopReason::kPeerLost);
+  EXPECT_FALSE(team.agents[0].in_round() && team.agents[1].in_round() &&
+               driver.now() - team.agents[0].led_rounds().back().end_s > 8.0);
+  // It comes back: the next rounds include it again and converge.
+  driver.SetResponsive(RobotId(2), true);
+  driver.RunUntilQuiet(120.0);
+  const RoundSummary& last = team.agents[0].led_rounds().back();
+  EXPECT_EQ(last.members.size(), 3u);
+  EXPECT_EQ(last.stop_reason, RoundStopReason::kConverged);
+  const auto central = SolvePoseGraph(tp.graph, CentralOptions(RobustKernel::kTls));
+  ASSERT_TRUE(central.ok());
+  EXPECT_LT(MaxPositionError(TeamEstimate(tp.graph, team.cptrs()), central->graph), 0.05);
+}
+
+TEST(Agent, RejectsForeignGraph) {
+  Agent a(RobotId(1), BackendOptions{});
+  PoseGraph g;
+  g.poses[GlobalPoseId(2, 0)] = {};
+  EXPECT_FALSE(a.SetGraph(g, false).ok());
+  Measurement m;
+  m.from = GlobalPoseId(3, 0);
+  m.to = GlobalPoseId(4, 0);
+  EXPECT_FALSE(a.AddMeasurement(m).ok());
+}
+
+}  // namespace
+}  // namespace chorus::distributed

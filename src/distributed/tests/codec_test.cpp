@@ -1,0 +1,94 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "chorus/distributed/codec.h"
+
+namespace chorus::distributed {
+namespace {
+
+ReportMsg SampleReport() {
+  ReportMsg r;
+  r.robot = RobotId(3);
+  r.round_id = 77;
+  r.iteration = 5;
+  r.cost = 12.5;
+  r.cost_before_update = 13.0;
+  r.gnc.candidates = 4;
+  r.gnc.max_r2 = 99.0;
+  r.has_prior = true;
+  r.prior_pose = GlobalPoseId(3, 0);
+  r.system.vars = {GlobalPoseId(3, 0), GlobalPoseId(4, 9)};
+  Matrix6d H = Matrix6d::Identity();
+  H(0, 1) = H(1, 0) = 0.25;
+  r.system.diagonal = {H, 2 * H};
+  r.system.gradient = {Vector6d::Constant(1.0), Vector6d::Constant(-2.0)};
+  Matrix6d O = Matrix6d::Random();
+  r.system.off_diagonal.push_back({0, 1, O});
+  r.system.model_offset = -3.0;
+  return r;
+}
+
+TEST(Codec, RoundTripsEveryMessage) {
+  const ReportMsg r = SampleReport();
+  auto back = Decode(Encode(r));
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  const auto& r2 = std::get<ReportMsg>(*back);
+  EXPECT_EQ(r2.robot, r.robot);
+  EXPECT_EQ(r2.system.vars, r.system.vars);
+  EXPECT_TRUE(r2.system.diagonal[1].isApprox(r.system.diagonal[1]));
+  EXPECT_TRUE(r2.system.off_diagonal[0].H.isApprox(r.system.off_diagonal[0].H));
+  EXPECT_EQ(r2.prior_pose, r.prior_pose);
+
+  CommandMsg c;
+  c.leader = RobotId(1);
+  c.deltas = {Vector6d::Constant(0.5)};
+  c.weights = WeightUpdate::kGnc;
+  c.mu = 2.0;
+  auto cb = Decode(Encode(c));
+  ASSERT_TRUE(cb.ok());
+  EXPECT_EQ(std::get<CommandMsg>(*cb).weights, WeightUpdate::kGnc);
+  EXPECT_EQ(std::get<CommandMsg>(*cb).deltas.size(), 1u);
+
+  PublicPosesMsg p;
+  p.robot = RobotId(2);
+  p.poses.push_back({GlobalPoseId(2, 4), Pose3::FromXYYaw(1, 2, 0.3)});
+  auto pb = Decode(Encode(p));
+  ASSERT_TRUE(pb.ok());
+  EXPECT_NEAR(std::get<PublicPosesMsg>(*pb).poses[0].second.Yaw(), 0.3, 1e-12);
+
+  WeightsMsg w;
+  w.owner = RobotId(0);
+  w.weights.push_back({EdgeKey{GlobalPoseId(0, 1), GlobalPoseId(1, 2), 1}, 0.0});
+  auto wb = Decode(Encode(w));
+  ASSERT_TRUE(wb.ok());
+  EXPECT_EQ(std::get<WeightsMsg>(*wb).weights[0].first.ordinal, 1u);
+  for (const Message& m : {Message(StatusMsg{}), Message(RoundProposalMsg{}),
+                           Message(RoundReplyMsg{}), Message(RoundStartMsg{})})
+    EXPECT_TRUE(Decode(Encode(m)).ok()) << MessageName(m);
+}
+
+TEST(Codec, RejectsHostileBytes) {
+  std::string bytes = Encode(SampleReport());
+  EXPECT_FALSE(Decode(bytes.substr(0, bytes.size() / 2)).ok());  // truncated
+  EXPECT_FALSE(Decode(bytes, 10).ok());                          // oversized
+  EXPECT_FALSE(Decode("").ok());                                 // no body
+  ReportMsg nan = SampleReport();
+  nan.system.gradient[0][2] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(Decode(Encode(nan)).ok());
+  ReportMsg bad_index = SampleReport();
+  bad_index.system.off_diagonal[0].j = 9;
+  EXPECT_FALSE(Decode(Encode(bad_index)).ok());
+  // Random garbage never crashes and is (almost always) rejected.
+  std::mt19937_64 rng(9);
+  int accepted = 0;
+  for (int k = 0; k < 2000; ++k) {
+    std::string junk(1 + rng() % 200, '\0');
+    for (char& ch : junk) ch = char(rng());
+    accepted += Decode(junk).ok();
+  }
+  EXPECT_LT(accepted, 200);
+}
+
+}  // namespace
+}  // namespace chorus::distributed
