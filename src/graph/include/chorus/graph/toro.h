@@ -15,7 +15,9 @@
 // first order, and the writer applies the inverse, so write(read(f)) reproduces f. A 3D edge at
 // gimbal lock (|cos(pitch)| < 1e-9) has no such conversion and is rejected (reader) or refused
 // (writer). Ids are plain integers (one robot). Files with edges only get an initial guess by
-// chaining. Every read error names the file and line.
+// chaining. TORO has no FIX lines and no robust weights: the writer leaves graph.fixed and
+// Measurement::weight out, and the reader flags consecutive edges as odometry. Every read error
+// names the file and line.
 
 #include <iosfwd>
 #include <string>
