@@ -50,7 +50,10 @@ bool SameAnnotations(const Measurement& a, const Measurement& b, const Measureme
   return a.known_inlier == b.known_inlier && std::abs(a.weight - b.weight) <= tol.weight_abs;
 }
 
+bool GraphDiffOptions::IsValid(std::string* why) const { return tolerance.IsValid(why); }
+
 std::string DiffGraphs(const PoseGraph& a, const PoseGraph& b, const GraphDiffOptions& options) {
+  if (std::string why; !options.IsValid(&why)) return "invalid GraphDiffOptions: " + why;
   const MeasurementTolerance& tol = options.tolerance;
   std::ostringstream os;
   if (options.compare_metadata) {

@@ -131,6 +131,22 @@ Status ParseEdge(const std::vector<std::string_view>& f, bool se2, const Locatio
 
 }  // namespace
 
+namespace {
+bool ValidLetter(char c, const char* owner, std::string* why) {
+  if (NumSymbolRobots(c) > 0) return true;
+  if (why) *why = std::string(owner) + "::symbol_first_letter must be a letter";
+  return false;
+}
+}  // namespace
+
+bool G2oReadOptions::IsValid(std::string* why) const {
+  return ValidLetter(symbol_first_letter, "G2oReadOptions", why);
+}
+
+bool G2oWriteOptions::IsValid(std::string* why) const {
+  return ValidLetter(symbol_first_letter, "G2oWriteOptions", why);
+}
+
 Result<PoseGraph> ReadG2o(const std::string& path, const G2oReadOptions& options) {
   std::ifstream in(path);
   if (!in) return IoError("cannot open " + path);
@@ -142,6 +158,7 @@ namespace internal {
 Status ParseG2oUnchained(std::istream& in, const std::string& source,
                          const G2oReadOptions& options, RobotId plain_robot,
                          G2oParseOutput* out) {
+  if (std::string why; !options.IsValid(&why)) return InvalidArgument(why);
   std::vector<RawVertex> vertices;
   std::vector<RawEdge> edges;
   std::vector<RawKey> fixed;
@@ -282,6 +299,7 @@ namespace internal {
 
 Status WriteG2oPart(const PoseGraph& part, const PoseGraph& whole, std::ostream& out,
                     const G2oWriteOptions& options) {
+  if (std::string why; !options.IsValid(&why)) return InvalidArgument(why);
   auto key = [&](const GlobalPoseId& id) -> uint64_t {
     return options.key_format == KeyFormat::kSymbol ? ToSymbolKey(id, options.symbol_first_letter)
                                                     : id.pose.value();

@@ -68,7 +68,7 @@ Result<PoseGraph> ReadParts(const std::vector<std::pair<uint64_t, std::string>>&
 
 bool G2oDirectoryReadOptions::IsValid(std::string* why) const {
   if (!duplicate_tolerance.IsValid(why)) return false;
-  if (!std::isalpha(static_cast<unsigned char>(symbol_first_letter))) {
+  if (NumSymbolRobots(symbol_first_letter) == 0) {
     if (why) *why = "G2oDirectoryReadOptions::symbol_first_letter must be a letter";
     return false;
   }

@@ -202,6 +202,8 @@ bool KimeraCsvReadOptions::IsValid(std::string* why) const {
   return duplicate_tolerance.IsValid(why);
 }
 
+bool KimeraCsvWriteOptions::IsValid(std::string* /*why*/) const { return true; }
+
 Matrix6d KimeraInformation(double kappa, double tau) {
   Matrix6d info = Matrix6d::Zero();
   info.diagonal().head<3>().setConstant(tau);

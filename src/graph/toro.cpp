@@ -137,6 +137,8 @@ bool TangentInformationToEuler(const Matrix6d& info_tangent, const Eigen::Vector
   return true;
 }
 
+bool ToroReadOptions::IsValid(std::string* /*why*/) const { return true; }
+
 Result<PoseGraph> ReadToro(const std::string& path, const ToroReadOptions& options) {
   std::ifstream in(path);
   if (!in) return IoError("cannot open " + path);

@@ -71,6 +71,52 @@ TEST(G2o, SymbolKeys) {
   EXPECT_FALSE(g->measurements[0].known_inlier);
 }
 
+// An outlier loop closure that reaches a pose before the odometry chain does must not bend the
+// chain: every odometry edge holds exactly in the chained initial guess.
+TEST(G2o, ChainingKeepsOdometryIntactDespiteLoopClosures) {
+  auto g = Parse(
+      "EDGE_SE2 0 1 1 0 0 1 0 0 1 0 1\n"
+      "EDGE_SE2 0 5 30 -7 2 1 0 0 1 0 1\n"  // wrong loop closure listed early
+      "EDGE_SE2 1 2 1 0 0.3 1 0 0 1 0 1\n"
+      "EDGE_SE2 2 3 1 0 0.3 1 0 0 1 0 1\n"
+      "EDGE_SE2 3 4 1 0 0.3 1 0 0 1 0 1\n"
+      "EDGE_SE2 4 5 1 0 0.3 1 0 0 1 0 1\n"
+      "EDGE_SE2 5 6 1 0 0.3 1 0 0 1 0 1\n");
+  ASSERT_TRUE(g.ok()) << g.status().ToString();
+  for (const Measurement& m : g->measurements) {
+    if (!m.IsOdometry()) continue;
+    const Pose3 rel = g->pose(m.from).Inverse() * g->pose(m.to);
+    EXPECT_LT(TranslationDistance(rel, m.T_from_to), 1e-9) << m.from.ToString();
+  }
+  // Two components, each rooted at identity at its smallest id.
+  auto two = Parse("EDGE_SE2 0 1 1 0 0 1 0 0 1 0 1\nEDGE_SE2 5 6 1 0 0 1 0 0 1 0 1\n");
+  ASSERT_TRUE(two.ok());
+  EXPECT_LT(two->pose({0, 5}).t.norm(), 1e-12);
+  EXPECT_NEAR(two->pose({0, 6}).t.x(), 1.0, 1e-12);
+}
+
+TEST(G2o, SymbolLettersCoverUpperCase) {
+  EXPECT_EQ(NumSymbolRobots('a'), 52u);
+  EXPECT_EQ(NumSymbolRobots('A'), 26u);
+  EXPECT_EQ(NumSymbolRobots('1'), 0u);
+  for (uint32_t r : {0u, 25u, 26u, 51u}) {
+    const uint64_t key = ToSymbolKey({r, 12345});
+    auto back = FromSymbolKey(key);
+    ASSERT_TRUE(back.has_value());
+    EXPECT_EQ(*back, GlobalPoseId(r, 12345));
+  }
+  EXPECT_EQ(ToSymbolKey({26, 0}) >> kSymbolIndexBits, static_cast<uint64_t>('A'));
+  EXPECT_FALSE(FromSymbolKey(ToSymbolKey({0, 1}), 'b').has_value());
+  EXPECT_FALSE(FromSymbolKey(uint64_t{'#'} << kSymbolIndexBits).has_value());
+  // The writer refuses robots without a letter instead of writing a wrong key.
+  PoseGraph g;
+  g.poses[{52, 0}] = {};
+  G2oWriteOptions wo;
+  wo.key_format = KeyFormat::kSymbol;
+  std::ostringstream out;
+  EXPECT_FALSE(WriteG2o(g, out, wo).ok());
+}
+
 TEST(G2o, ErrorsNameFileAndLine) {
   auto g = Parse("VERTEX_SE2 0 0 0 0\nVERTEX_SE2 1 nan 0 0\n");
   ASSERT_FALSE(g.ok());

@@ -37,6 +37,14 @@ TEST_P(SharedG2o, ReadsWithPublishedCounts) {
   EXPECT_LE(odometry, d.poses - 1);
 }
 
+std::string DatasetName(const ::testing::TestParamInfo<Dataset>& info) {
+  std::string name = info.param.path.substr(info.param.path.rfind('/') + 1);
+  if (info.param.path.find("groundTruth") != std::string::npos) name = "gt_" + name;
+  for (char& c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return name;
+}
+
 INSTANTIATE_TEST_SUITE_P(
     Pgo, SharedG2o,
     ::testing::Values(Dataset{"pgo/sphere2500.g2o", 2500, 4949, false},
@@ -52,7 +60,8 @@ INSTANTIATE_TEST_SUITE_P(
                       Dataset{"pgo/kitti_00.g2o", 4541, 4677, true},
                       Dataset{"pgo/vertigo-ring/originalDataset/ring.g2o", 434, 459, true},
                       Dataset{"pgo/vertigo-ring/groundTruth/ring.g2o", 434, 459, true},
-                      Dataset{"pgo/newcollege-short/newcollege_short.g2o", 633, 694, false}));
+                      Dataset{"pgo/newcollege-short/newcollege_short.g2o", 633, 694, false}),
+    DatasetName);
 
 // Chained edges-only graphs reproduce their odometry exactly.
 TEST(SharedData, EdgesOnlyGraphsFollowOdometry) {

@@ -47,9 +47,12 @@ struct GraphDiffOptions {
   bool compare_annotations = true;
   // Compare graph.fixed, graph.planar and graph.key_format.
   bool compare_metadata = true;
+
+  bool IsValid(std::string* why) const;  // the tolerance must be valid
 };
 
-// Empty when the graphs are equal under `options`; otherwise the first difference found.
+// Empty when the graphs are equal under `options`; otherwise the first difference found (or why
+// the options are invalid).
 std::string DiffGraphs(const PoseGraph& a, const PoseGraph& b, const GraphDiffOptions& options = {});
 
 }  // namespace chorus

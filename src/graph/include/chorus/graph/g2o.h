@@ -23,6 +23,8 @@ struct G2oReadOptions {
   // per-robot files of a multi-robot graph point at other robots' poses). Such poses get an
   // initial guess by chaining. When false, an undeclared endpoint is an error naming the line.
   bool allow_undeclared_vertices = false;
+
+  bool IsValid(std::string* why) const;  // symbol_first_letter must be a letter
 };
 
 struct G2oWriteOptions {
@@ -33,6 +35,8 @@ struct G2oWriteOptions {
   char symbol_first_letter = 'a';
   // Write FIX lines for graph.fixed.
   bool write_fixed = true;
+
+  bool IsValid(std::string* why) const;  // symbol_first_letter must be a letter
 };
 
 Result<PoseGraph> ReadG2o(const std::string& path, const G2oReadOptions& options = {});

@@ -39,6 +39,8 @@ struct KimeraCsvWriteOptions {
   // The format has no pose lines: a pose without any measurement cannot be written. false: fail
   // naming the pose. true: drop it (logged at warn level).
   bool drop_isolated_poses = false;
+
+  bool IsValid(std::string* why) const;  // every setting is valid
 };
 
 // `path` is one measurements.csv file or a directory holding robot<K>/measurements.csv

@@ -30,6 +30,8 @@ namespace chorus {
 struct ToroReadOptions {
   // Edges between consecutive poses are odometry (known inliers).
   bool consecutive_edges_are_odometry = true;
+
+  bool IsValid(std::string* why) const;  // every setting is valid
 };
 
 Result<PoseGraph> ReadToro(const std::string& path, const ToroReadOptions& options = {});
