@@ -42,8 +42,7 @@ Status InitializeMissingPosesByChaining(PoseGraph* graph,
     const Measurement& m = graph->measurements[mi];
     const GlobalPoseId next = forward ? m.to : m.from;
     const Pose3& T_cur = graph->pose(cur);
-    graph->poses[next].T_world_body =
-        forward ? T_cur * m.T_from_to : T_cur * m.T_from_to.Inverse();
+    graph->poses[next].T_world_body = forward ? T_cur * m.T_from_to : T_cur * m.T_from_to.Inverse();
     todo.erase(next);
     order.push_back(next);
     return next;
@@ -86,9 +85,10 @@ Status InitializeMissingPosesByChaining(PoseGraph* graph,
     ++components;
   }
   if (components > 1 || (components == 1 && existing > 0))
-    Log().info("initial guess by chaining: {} component(s) without a known pose, rooted at "
-               "identity",
-               components);
+    Log().info(
+        "initial guess by chaining: {} component(s) without a known pose, rooted at "
+        "identity",
+        components);
   return Status::Ok();
 }
 

@@ -33,16 +33,15 @@ bool SameDirected(const Measurement& a, const Measurement& b, const MeasurementT
 }
 
 std::string Where(size_t i, const Measurement& m) {
-  return "measurement " + std::to_string(i) + " (" + m.from.ToString() + " -> " +
-         m.to.ToString() + ")";
+  return "measurement " + std::to_string(i) + " (" + m.from.ToString() + " -> " + m.to.ToString() +
+         ")";
 }
 
 }  // namespace
 
 bool SameConstraint(const Measurement& a, const Measurement& b, const MeasurementTolerance& tol) {
   if (SameDirected(a, b, tol)) return true;
-  return a.from == b.to && a.to == b.from &&
-         SamePose(a.T_from_to, b.T_from_to.Inverse(), tol) &&
+  return a.from == b.to && a.to == b.from && SamePose(a.T_from_to, b.T_from_to.Inverse(), tol) &&
          SameInformation(a.information, b.information, tol);
 }
 
@@ -62,8 +61,7 @@ std::string DiffGraphs(const PoseGraph& a, const PoseGraph& b, const GraphDiffOp
     if (a.fixed != b.fixed) return "fixed poses differ";
   }
   if (a.poses.size() != b.poses.size())
-    return "pose count " + std::to_string(a.poses.size()) + " vs " +
-           std::to_string(b.poses.size());
+    return "pose count " + std::to_string(a.poses.size()) + " vs " + std::to_string(b.poses.size());
   for (auto ia = a.poses.begin(), ib = b.poses.begin(); ia != a.poses.end(); ++ia, ++ib) {
     if (ia->first != ib->first)
       return "pose ids differ: " + ia->first.ToString() + " vs " + ib->first.ToString();

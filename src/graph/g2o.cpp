@@ -31,11 +31,10 @@ class KeyDecoder {
   Status Decide(const std::string& source) {
     if (symbols_ > 0 && plain_ > 0) {
       const size_t later = std::max(first_plain_line_, first_symbol_line_);
-      return ParseError(source + ":" + std::to_string(later) +
-                        ": mixes plain integer keys (first on line " +
-                        std::to_string(first_plain_line_) +
-                        ") and gtsam Symbol keys (first on line " +
-                        std::to_string(first_symbol_line_) + ")");
+      return ParseError(
+          source + ":" + std::to_string(later) + ": mixes plain integer keys (first on line " +
+          std::to_string(first_plain_line_) + ") and gtsam Symbol keys (first on line " +
+          std::to_string(first_symbol_line_) + ")");
     }
     symbol_ = symbols_ > 0;
     return Status::Ok();
@@ -78,8 +77,8 @@ Status ParseVertex(const std::vector<std::string_view>& f, bool se2, const Locat
   v->where = where;
   const size_t n = se2 ? 3 : 7;
   if (f.size() != 2 + n)
-    return where.Error(std::string(f[0]) + " expects " + std::to_string(1 + n) +
-                       " values, got " + std::to_string(f.size() - 1));
+    return where.Error(std::string(f[0]) + " expects " + std::to_string(1 + n) + " values, got " +
+                       std::to_string(f.size() - 1));
   CHORUS_RETURN_IF_ERROR(text::ParseUint64(f[1], where, "id", &v->key));
   double x[7];
   CHORUS_RETURN_IF_ERROR(text::ParseDoubles(f, 2, n, where, "pose", x));
@@ -104,8 +103,8 @@ Status ParseEdge(const std::vector<std::string_view>& f, bool se2, const Locatio
                        " values, got " + std::to_string(f.size() - 1));
   CHORUS_RETURN_IF_ERROR(text::ParseUint64(f[1], where, "from", &e->from));
   CHORUS_RETURN_IF_ERROR(text::ParseUint64(f[2], where, "to", &e->to));
-  if (e->from == e->to) return where.Error("edge connects vertex " + std::to_string(e->from) +
-                                           " to itself");
+  if (e->from == e->to)
+    return where.Error("edge connects vertex " + std::to_string(e->from) + " to itself");
   double x[7], u[21];
   CHORUS_RETURN_IF_ERROR(text::ParseDoubles(f, 3, nm, where, "measurement", x));
   CHORUS_RETURN_IF_ERROR(text::ParseDoubles(f, 3 + nm, ni, where, "information", u));
@@ -155,9 +154,8 @@ Result<PoseGraph> ReadG2o(const std::string& path, const G2oReadOptions& options
 
 namespace internal {
 
-Status ParseG2oUnchained(std::istream& in, const std::string& source,
-                         const G2oReadOptions& options, RobotId plain_robot,
-                         G2oParseOutput* out) {
+Status ParseG2oUnchained(std::istream& in, const std::string& source, const G2oReadOptions& options,
+                         RobotId plain_robot, G2oParseOutput* out) {
   if (std::string why; !options.IsValid(&why)) return InvalidArgument(why);
   std::vector<RawVertex> vertices;
   std::vector<RawEdge> edges;
@@ -174,8 +172,8 @@ Status ParseG2oUnchained(std::istream& in, const std::string& source,
     if (view.empty() || view.front() == '#') continue;
     const auto f = text::Split(view, " \t");
     const std::string_view tag = f[0];
-    const bool is_element = tag == "VERTEX_SE2" || tag == "VERTEX_SE3:QUAT" ||
-                            tag == "EDGE_SE2" || tag == "EDGE_SE3:QUAT";
+    const bool is_element = tag == "VERTEX_SE2" || tag == "VERTEX_SE3:QUAT" || tag == "EDGE_SE2" ||
+                            tag == "EDGE_SE3:QUAT";
     if (is_element) {
       const int dim = tag.ends_with("SE2") ? 1 : 2;
       if (dims_seen != 0 && dims_seen != dim)
@@ -228,8 +226,7 @@ Status ParseG2oUnchained(std::istream& in, const std::string& source,
   const char letter = options.symbol_first_letter;
   for (const RawVertex& v : vertices) {
     CHORUS_ASSIGN_OR_RETURN(GlobalPoseId id, keys.Decode(v.key, v.where, letter, plain_robot));
-    if (graph.HasPose(id))
-      return v.where.Error("duplicate vertex id " + std::to_string(v.key));
+    if (graph.HasPose(id)) return v.where.Error("duplicate vertex id " + std::to_string(v.key));
     graph.poses[id].T_world_body = v.pose;
     out->vertex_where[id] = v.where.ToString();
   }
@@ -269,8 +266,7 @@ Status ParseG2oUnchained(std::istream& in, const std::string& source,
 Result<PoseGraph> ParseG2o(std::istream& in, const std::string& source,
                            const G2oReadOptions& options) {
   internal::G2oParseOutput out;
-  CHORUS_RETURN_IF_ERROR(
-      internal::ParseG2oUnchained(in, source, options, RobotId(0), &out));
+  CHORUS_RETURN_IF_ERROR(internal::ParseG2oUnchained(in, source, options, RobotId(0), &out));
   CHORUS_RETURN_IF_ERROR(InitializeMissingPosesByChaining(&out.graph, out.referenced));
   return std::move(out.graph);
 }
@@ -325,8 +321,7 @@ Status WriteG2oPart(const PoseGraph& part, const PoseGraph& whole, std::ostream&
   for (const auto& [id, node] : part.poses) {
     const Pose3& T = node.T_world_body;
     if (options.planar) {
-      out << "VERTEX_SE2 " << key(id) << ' ' << T.t.x() << ' ' << T.t.y() << ' ' << T.Yaw()
-          << '\n';
+      out << "VERTEX_SE2 " << key(id) << ' ' << T.t.x() << ' ' << T.t.y() << ' ' << T.Yaw() << '\n';
     } else {
       out << "VERTEX_SE3:QUAT " << key(id) << ' ' << T.t.x() << ' ' << T.t.y() << ' ' << T.t.z()
           << ' ' << T.q.x() << ' ' << T.q.y() << ' ' << T.q.z() << ' ' << T.q.w() << '\n';
@@ -341,9 +336,8 @@ Status WriteG2oPart(const PoseGraph& part, const PoseGraph& whole, std::ostream&
       for (int r = 0; r < 3; ++r)
         for (int c = r; c < 3; ++c) out << ' ' << I(r, c);
     } else {
-      out << "EDGE_SE3:QUAT " << key(m.from) << ' ' << key(m.to) << ' ' << T.t.x() << ' '
-          << T.t.y() << ' ' << T.t.z() << ' ' << T.q.x() << ' ' << T.q.y() << ' ' << T.q.z()
-          << ' ' << T.q.w();
+      out << "EDGE_SE3:QUAT " << key(m.from) << ' ' << key(m.to) << ' ' << T.t.x() << ' ' << T.t.y()
+          << ' ' << T.t.z() << ' ' << T.q.x() << ' ' << T.q.y() << ' ' << T.q.z() << ' ' << T.q.w();
       for (int r = 0; r < 6; ++r)
         for (int c = r; c < 6; ++c) out << ' ' << m.information(r, c);
     }

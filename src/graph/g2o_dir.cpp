@@ -22,8 +22,7 @@ std::optional<uint64_t> RobotOfFileName(const std::string& name, char first_lett
     return std::stoull(stem);
   if (stem.size() == 7 && stem.rfind("robot_", 0) == 0) {
     const uint64_t letter = static_cast<unsigned char>(stem[6]);
-    if (auto id = FromSymbolKey(letter << kSymbolIndexBits, first_letter))
-      return id->robot.value();
+    if (auto id = FromSymbolKey(letter << kSymbolIndexBits, first_letter)) return id->robot.value();
   }
   return std::nullopt;
 }
@@ -45,8 +44,8 @@ Result<PoseGraph> ReadParts(const std::vector<std::pair<uint64_t, std::string>>&
     std::ifstream in(path);
     if (!in) return IoError("cannot open " + path);
     internal::G2oParseOutput parsed;
-    CHORUS_RETURN_IF_ERROR(internal::ParseG2oUnchained(
-        in, path, g2o, RobotId(static_cast<uint32_t>(robot)), &parsed));
+    CHORUS_RETURN_IF_ERROR(
+        internal::ParseG2oUnchained(in, path, g2o, RobotId(static_cast<uint32_t>(robot)), &parsed));
     internal::GraphPart& part = parts[i];
     part.source = path;
     part.graph = std::move(parsed.graph);
@@ -96,8 +95,7 @@ Result<std::vector<std::string>> FindPerRobotG2oFiles(const std::string& dir) {
   return out;
 }
 
-Result<PoseGraph> ReadG2oDirectory(const std::string& dir,
-                                   const G2oDirectoryReadOptions& options) {
+Result<PoseGraph> ReadG2oDirectory(const std::string& dir, const G2oDirectoryReadOptions& options) {
   CHORUS_ASSIGN_OR_RETURN(std::vector<std::string> files, FindPerRobotG2oFiles(dir));
   std::vector<std::pair<uint64_t, std::string>> robots;
   for (const std::string& f : files) {

@@ -31,11 +31,11 @@ uint32_t NumSymbolRobots(char first_letter) {
 }
 
 uint64_t ToSymbolKey(GlobalPoseId id, char first_letter) {
-  CHORUS_CHECK_MSG(id.robot.value() < NumSymbolRobots(first_letter),
-                   "robot " << id.robot.value() << " has no Symbol letter after '" << first_letter
-                            << "'");
-  const int index = LetterIndex(static_cast<unsigned char>(first_letter)) +
-                    static_cast<int>(id.robot.value());
+  CHORUS_CHECK_MSG(
+      id.robot.value() < NumSymbolRobots(first_letter),
+      "robot " << id.robot.value() << " has no Symbol letter after '" << first_letter << "'");
+  const int index =
+      LetterIndex(static_cast<unsigned char>(first_letter)) + static_cast<int>(id.robot.value());
   const uint64_t c = static_cast<unsigned char>(LetterAt(index));
   return (c << kSymbolIndexBits) | (id.pose.value() & kSymbolIndexMask);
 }

@@ -55,22 +55,28 @@ Result<GraphFormat> Sniff(const std::string& path) {
 
 const char* ToString(GraphFormat format) {
   switch (format) {
-    case GraphFormat::kAuto: return "auto";
-    case GraphFormat::kG2o: return "g2o";
-    case GraphFormat::kToro: return "toro";
-    case GraphFormat::kKimeraCsv: return "kimera-csv";
-    case GraphFormat::kKimeraCsvDirectory: return "kimera-csv-dir";
-    case GraphFormat::kG2oDirectory: return "g2o-dir";
-    case GraphFormat::kVertigoGroundTruth: return "vertigo-gt";
+    case GraphFormat::kAuto:
+      return "auto";
+    case GraphFormat::kG2o:
+      return "g2o";
+    case GraphFormat::kToro:
+      return "toro";
+    case GraphFormat::kKimeraCsv:
+      return "kimera-csv";
+    case GraphFormat::kKimeraCsvDirectory:
+      return "kimera-csv-dir";
+    case GraphFormat::kG2oDirectory:
+      return "g2o-dir";
+    case GraphFormat::kVertigoGroundTruth:
+      return "vertigo-gt";
   }
   return "unknown";
 }
 
 bool FromString(const std::string& name, GraphFormat* format) {
-  for (GraphFormat f :
-       {GraphFormat::kAuto, GraphFormat::kG2o, GraphFormat::kToro, GraphFormat::kKimeraCsv,
-        GraphFormat::kKimeraCsvDirectory, GraphFormat::kG2oDirectory,
-        GraphFormat::kVertigoGroundTruth}) {
+  for (GraphFormat f : {GraphFormat::kAuto, GraphFormat::kG2o, GraphFormat::kToro,
+                        GraphFormat::kKimeraCsv, GraphFormat::kKimeraCsvDirectory,
+                        GraphFormat::kG2oDirectory, GraphFormat::kVertigoGroundTruth}) {
     if (name == ToString(f)) {
       *format = f;
       return true;
@@ -117,13 +123,19 @@ Result<PoseGraph> ReadPoseGraph(const std::string& path, GraphFormat format) {
     CHORUS_ASSIGN_OR_RETURN(format, DetectGraphFormat(path));
   }
   switch (format) {
-    case GraphFormat::kG2o: return ReadG2o(path);
-    case GraphFormat::kToro: return ReadToro(path);
+    case GraphFormat::kG2o:
+      return ReadG2o(path);
+    case GraphFormat::kToro:
+      return ReadToro(path);
     case GraphFormat::kKimeraCsv:
-    case GraphFormat::kKimeraCsvDirectory: return ReadKimeraCsv(path);
-    case GraphFormat::kG2oDirectory: return ReadG2oDirectory(path);
-    case GraphFormat::kVertigoGroundTruth: return ReadVertigoGroundTruth(path);
-    case GraphFormat::kAuto: break;
+    case GraphFormat::kKimeraCsvDirectory:
+      return ReadKimeraCsv(path);
+    case GraphFormat::kG2oDirectory:
+      return ReadG2oDirectory(path);
+    case GraphFormat::kVertigoGroundTruth:
+      return ReadVertigoGroundTruth(path);
+    case GraphFormat::kAuto:
+      break;
   }
   return InternalError("unhandled graph format");
 }
@@ -135,9 +147,12 @@ Status WritePoseGraph(const PoseGraph& graph, const std::string& path) {
 Status WritePoseGraph(const PoseGraph& graph, const std::string& path, GraphFormat format) {
   if (format == GraphFormat::kAuto) {
     const std::string ext = Extension(path);
-    if (ext == ".g2o") format = GraphFormat::kG2o;
-    else if (ext == ".graph" || ext == ".toro") format = GraphFormat::kToro;
-    else if (ext == ".csv") format = GraphFormat::kKimeraCsv;
+    if (ext == ".g2o")
+      format = GraphFormat::kG2o;
+    else if (ext == ".graph" || ext == ".toro")
+      format = GraphFormat::kToro;
+    else if (ext == ".csv")
+      format = GraphFormat::kKimeraCsv;
     else
       return InvalidArgument("cannot tell the output format from '" + path +
                              "': use .g2o, .graph/.toro or .csv, or name a directory format "
@@ -152,13 +167,18 @@ Status WritePoseGraph(const PoseGraph& graph, const std::string& path, GraphForm
       options.key_format = only_robot0 ? graph.key_format : KeyFormat::kSymbol;
       return WriteG2o(graph, path, options);
     }
-    case GraphFormat::kToro: return WriteToro(graph, path);
-    case GraphFormat::kKimeraCsv: return WriteKimeraCsvFile(graph, path);
-    case GraphFormat::kKimeraCsvDirectory: return WriteKimeraCsvDirectory(graph, path);
-    case GraphFormat::kG2oDirectory: return WriteG2oDirectory(graph, path);
+    case GraphFormat::kToro:
+      return WriteToro(graph, path);
+    case GraphFormat::kKimeraCsv:
+      return WriteKimeraCsvFile(graph, path);
+    case GraphFormat::kKimeraCsvDirectory:
+      return WriteKimeraCsvDirectory(graph, path);
+    case GraphFormat::kG2oDirectory:
+      return WriteG2oDirectory(graph, path);
     case GraphFormat::kVertigoGroundTruth:
       return InvalidArgument("the Vertigo ground-truth layout is read-only");
-    case GraphFormat::kAuto: break;
+    case GraphFormat::kAuto:
+      break;
   }
   return InternalError("unhandled graph format");
 }

@@ -18,10 +18,9 @@ namespace {
 namespace fs = std::filesystem;
 using text::Location;
 
-constexpr const char* kColumns[] = {"robot_src", "pose_src", "robot_dst", "pose_dst", "qx",
-                                    "qy",        "qz",       "qw",        "tx",       "ty",
-                                    "tz",        "kappa",    "tau",       "is_known_inlier",
-                                    "weight"};
+constexpr const char* kColumns[] = {
+    "robot_src", "pose_src", "robot_dst", "pose_dst",        "qx",    "qy", "qz", "qw", "tx", "ty",
+    "tz",        "kappa",    "tau",       "is_known_inlier", "weight"};
 constexpr size_t kNumColumns = std::size(kColumns);
 
 std::string HeaderLine() {
@@ -52,8 +51,8 @@ Status ParseRow(const std::vector<std::string_view>& f, const Location& where, M
   }
   m->from = GlobalPoseId(static_cast<uint32_t>(ids[0]), ids[1]);
   m->to = GlobalPoseId(static_cast<uint32_t>(ids[2]), ids[3]);
-  if (m->from == m->to) return where.Error("measurement connects " + m->from.ToString() +
-                                           " to itself");
+  if (m->from == m->to)
+    return where.Error("measurement connects " + m->from.ToString() + " to itself");
   double x[9];
   for (int k = 0; k < 9; ++k)
     CHORUS_RETURN_IF_ERROR(text::ParseDouble(f[4 + k], where, kColumns[4 + k], &x[k]));
@@ -158,9 +157,9 @@ Status CheckedRow(const Measurement& m, const KimeraCsvWriteOptions& options, si
   }
   const Pose3& T = m.T_from_to;
   out << m.from.robot.value() << ',' << m.from.pose.value() << ',' << m.to.robot.value() << ','
-      << m.to.pose.value() << ',' << T.q.x() << ',' << T.q.y() << ',' << T.q.z() << ','
-      << T.q.w() << ',' << T.t.x() << ',' << T.t.y() << ',' << T.t.z() << ',' << kappa << ','
-      << tau << ',' << (m.known_inlier ? 1 : 0) << ',' << m.weight << '\n';
+      << m.to.pose.value() << ',' << T.q.x() << ',' << T.q.y() << ',' << T.q.z() << ',' << T.q.w()
+      << ',' << T.t.x() << ',' << T.t.y() << ',' << T.t.z() << ',' << kappa << ',' << tau << ','
+      << (m.known_inlier ? 1 : 0) << ',' << m.weight << '\n';
   return Status::Ok();
 }
 
@@ -220,8 +219,8 @@ bool KimeraWeightsFromInformation(const Matrix6d& info, double* kappa, double* t
       const double expected = i != j ? 0.0 : (i < 3 ? t : r);
       if (std::abs(info(i, j) - expected) > 1e-9 * scale || !std::isfinite(info(i, j))) {
         if (why)
-          *why = "information is not diag(tau I3, 2 kappa I3): entry (" + std::to_string(i) +
-                 ", " + std::to_string(j) + ") is " + std::to_string(info(i, j));
+          *why = "information is not diag(tau I3, 2 kappa I3): entry (" + std::to_string(i) + ", " +
+                 std::to_string(j) + ") is " + std::to_string(info(i, j));
         return false;
       }
     }

@@ -29,8 +29,7 @@ Result<MergeResult> MergeParts(const std::vector<GraphPart>& parts,
   bool any_robot_beyond_0 = false;
   bool any_symbol = false;
   std::vector<Kept> kept;
-  std::unordered_map<std::pair<GlobalPoseId, GlobalPoseId>, std::vector<size_t>, PairHash>
-      buckets;
+  std::unordered_map<std::pair<GlobalPoseId, GlobalPoseId>, std::vector<size_t>, PairHash> buckets;
   bool dimension_known = false;
   std::string dimension_source;
 

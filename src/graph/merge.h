@@ -14,11 +14,11 @@
 namespace chorus::internal {
 
 struct GraphPart {
-  std::string source;                               // file name, for messages
-  PoseGraph graph;                                  // declared poses (maybe none) + measurements
-  std::vector<std::string> edge_where;              // "file:line" per measurement
+  std::string source;                                // file name, for messages
+  PoseGraph graph;                                   // declared poses (maybe none) + measurements
+  std::vector<std::string> edge_where;               // "file:line" per measurement
   std::map<GlobalPoseId, std::string> vertex_where;  // "file:line" per declared pose
-  std::set<GlobalPoseId> referenced;                // endpoints of the part's measurements
+  std::set<GlobalPoseId> referenced;                 // endpoints of the part's measurements
 };
 
 struct MergeResult {
@@ -32,6 +32,7 @@ struct MergeResult {
 // per later part, and never one from its own part. Copies that disagree on known_inlier or
 // weight, poses declared twice with different values, and parts of different dimension are
 // errors naming both places.
-Result<MergeResult> MergeParts(const std::vector<GraphPart>& parts, const MeasurementTolerance& tol);
+Result<MergeResult> MergeParts(const std::vector<GraphPart>& parts,
+                               const MeasurementTolerance& tol);
 
 }  // namespace chorus::internal

@@ -68,7 +68,8 @@ class Sampler {
   Pose3 RandomRelative(double h) {
     std::uniform_real_distribution<double> u(-h, h);
     if (graph_.planar) {
-      const double yaw = std::uniform_real_distribution<double>(-std::numbers::pi, std::numbers::pi)(rng_);
+      const double yaw =
+          std::uniform_real_distribution<double>(-std::numbers::pi, std::numbers::pi)(rng_);
       const double x = u(rng_), y = u(rng_);
       return Pose3::FromXYYaw(x, y, yaw);
     }
@@ -88,9 +89,12 @@ class Sampler {
 
 const char* ToString(OutlierMode mode) {
   switch (mode) {
-    case OutlierMode::kRandom: return "random";
-    case OutlierMode::kLocal: return "local";
-    case OutlierMode::kGroup: return "group";
+    case OutlierMode::kRandom:
+      return "random";
+    case OutlierMode::kLocal:
+      return "local";
+    case OutlierMode::kGroup:
+      return "group";
   }
   return "unknown";
 }
@@ -138,17 +142,20 @@ Result<OutlierInjection> InjectOutliers(PoseGraph* graph, const OutlierOptions& 
       return FailedPrecondition(std::string("the graph has no ") +
                                 (options.inter_robot_only ? "inter-robot " : "") +
                                 "loop closures, so a fraction of them is undefined; set count");
-    k = static_cast<size_t>(std::llround(options.fraction * static_cast<double>(L) /
-                                         (1.0 - options.fraction)));
+    k = static_cast<size_t>(
+        std::llround(options.fraction * static_cast<double>(L) / (1.0 - options.fraction)));
   }
   result.loop_closures_after = L + k;
   if (k == 0) return result;
   if (g.poses.size() < 2) return FailedPrecondition("outliers need at least two poses");
 
   Matrix6d info;
-  if (!MedianInformation(g, [](const Measurement& m) { return m.IsLoopClosure(); }, &info) &&
-      !MedianInformation(g, [](const Measurement& m) { return m.IsOdometry(); }, &info) &&
-      !MedianInformation(g, [](const Measurement&) { return true; }, &info))
+  if (!MedianInformation(
+          g, [](const Measurement& m) { return m.IsLoopClosure(); }, &info) &&
+      !MedianInformation(
+          g, [](const Measurement& m) { return m.IsOdometry(); }, &info) &&
+      !MedianInformation(
+          g, [](const Measurement&) { return true; }, &info))
     return FailedPrecondition("the graph has no measurements to take an outlier information from");
 
   Sampler s(g, options.seed);
@@ -230,8 +237,8 @@ Result<OutlierInjection> InjectOutliers(PoseGraph* graph, const OutlierOptions& 
     for (size_t j = 0; j < n; ++j) {
       const Pose3 T_a0_aj = Ta_inv * s.pose(ra, a0 + j);
       const Pose3 T_b0_bj = Tb_inv * s.pose(rb, b0 + j);
-      added.push_back(make(s.id(ra, a0 + j), s.id(rb, b0 + j),
-                           T_a0_aj.Inverse() * T_wrong * T_b0_bj));
+      added.push_back(
+          make(s.id(ra, a0 + j), s.id(rb, b0 + j), T_a0_aj.Inverse() * T_wrong * T_b0_bj));
       used.insert(Unordered(s.id(ra, a0 + j), s.id(rb, b0 + j)));
     }
   }

@@ -1,9 +1,8 @@
 #include "chorus/graph/pose_graph.h"
 
+#include <Eigen/Eigenvalues>
 #include <cmath>
 #include <sstream>
-
-#include <Eigen/Eigenvalues>
 
 #include "chorus/common/check.h"
 
@@ -54,8 +53,8 @@ bool IsValidInformation(const Matrix6d& info, std::string* why) {
     return false;
   }
   const double scale = std::max(1.0, info.cwiseAbs().maxCoeff());
-  if (!info.isApprox(info.transpose(), 1e-9) && (info - info.transpose()).cwiseAbs().maxCoeff() >
-                                                     1e-9 * scale) {
+  if (!info.isApprox(info.transpose(), 1e-9) &&
+      (info - info.transpose()).cwiseAbs().maxCoeff() > 1e-9 * scale) {
     if (why) *why = "information matrix is not symmetric";
     return false;
   }
@@ -80,8 +79,7 @@ Status PoseGraph::Validate() const {
     const Measurement& m = measurements[i];
     const std::string where = "measurement " + std::to_string(i) + " (" + m.from.ToString() +
                               " -> " + m.to.ToString() + ")";
-    if (!HasPose(m.from) || !HasPose(m.to))
-      return NotFound(where + " refers to a missing pose");
+    if (!HasPose(m.from) || !HasPose(m.to)) return NotFound(where + " refers to a missing pose");
     if (m.from == m.to) return InvalidArgument(where + " connects a pose to itself");
     if (!m.T_from_to.AllFinite()) return InvalidArgument(where + " has non-finite values");
     if (std::abs(m.T_from_to.q.norm() - 1.0) > 1e-6)
@@ -99,8 +97,8 @@ Status PoseGraph::Validate() const {
 std::string Describe(const PoseGraph& graph) {
   std::ostringstream os;
   os << graph.poses.size() << " poses, " << graph.measurements.size() << " edges ("
-     << graph.NumLoopClosures() << " loop closures, " << graph.NumInterRobot()
-     << " inter-robot), " << graph.Robots().size() << " robot(s)";
+     << graph.NumLoopClosures() << " loop closures, " << graph.NumInterRobot() << " inter-robot), "
+     << graph.Robots().size() << " robot(s)";
   return os.str();
 }
 

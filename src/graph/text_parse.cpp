@@ -55,8 +55,7 @@ Status ParseDouble(std::string_view field, const Location& where, const char* na
   return Status::Ok();
 }
 
-Status ParseUint64(std::string_view field, const Location& where, const char* name,
-                   uint64_t* out) {
+Status ParseUint64(std::string_view field, const Location& where, const char* name, uint64_t* out) {
   field = Trim(field);
   const auto [ptr, ec] = std::from_chars(field.data(), field.data() + field.size(), *out);
   if (ec != std::errc() || ptr != field.data() + field.size() || field.empty())
@@ -69,13 +68,12 @@ Status ParseInt64(std::string_view field, const Location& where, const char* nam
   field = Trim(field);
   const auto [ptr, ec] = std::from_chars(field.data(), field.data() + field.size(), *out);
   if (ec != std::errc() || ptr != field.data() + field.size() || field.empty())
-    return where.Error(std::string("field ") + name + ": expected an integer, got " +
-                       Quote(field));
+    return where.Error(std::string("field ") + name + ": expected an integer, got " + Quote(field));
   return Status::Ok();
 }
 
-Status ParseBoundedId(std::string_view field, const Location& where, const char* name,
-                      uint64_t max, uint64_t* out) {
+Status ParseBoundedId(std::string_view field, const Location& where, const char* name, uint64_t max,
+                      uint64_t* out) {
   CHORUS_RETURN_IF_ERROR(ParseUint64(field, where, name, out));
   if (*out > max)
     return where.Error(std::string("field ") + name + " = " + std::to_string(*out) +

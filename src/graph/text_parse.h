@@ -30,12 +30,11 @@ struct Location {
 
 // Parses a finite double (NaN and infinity are rejected) / an unsigned or signed integer.
 Status ParseDouble(std::string_view field, const Location& where, const char* name, double* out);
-Status ParseUint64(std::string_view field, const Location& where, const char* name,
-                   uint64_t* out);
+Status ParseUint64(std::string_view field, const Location& where, const char* name, uint64_t* out);
 Status ParseInt64(std::string_view field, const Location& where, const char* name, int64_t* out);
 // An id that must not exceed `max` (absurd ids are errors, not huge allocations or wrapped keys).
-Status ParseBoundedId(std::string_view field, const Location& where, const char* name,
-                      uint64_t max, uint64_t* out);
+Status ParseBoundedId(std::string_view field, const Location& where, const char* name, uint64_t max,
+                      uint64_t* out);
 
 // Parses fields[begin, begin+n) as doubles into out[0..n).
 Status ParseDoubles(const std::vector<std::string_view>& fields, size_t begin, size_t n,

@@ -1,12 +1,11 @@
 #include "chorus/graph/toro.h"
 
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
-
-#include <Eigen/LU>
 
 #include "chorus/graph/chaining.h"
 #include "text_parse.h"
@@ -24,7 +23,7 @@ Eigen::Matrix3d EulerRateToBody(const Eigen::Vector3d& rpy) {
   const double cr = std::cos(rpy.x()), sr = std::sin(rpy.x());
   const double cp = std::cos(rpy.y()), sp = std::sin(rpy.y());
   Eigen::Matrix3d E;
-  E << 1, 0, -sp,  //
+  E << 1, 0, -sp,      //
       0, cr, sr * cp,  //
       0, -sr, cr * cp;
   return E;
@@ -47,14 +46,14 @@ Status ParseVertex(const std::vector<std::string_view>& f, bool is2d, const Loca
   v->where = where;
   const size_t n = is2d ? 3 : 6;
   if (f.size() != 2 + n)
-    return where.Error(std::string(f[0]) + " expects " + std::to_string(1 + n) +
-                       " values, got " + std::to_string(f.size() - 1));
+    return where.Error(std::string(f[0]) + " expects " + std::to_string(1 + n) + " values, got " +
+                       std::to_string(f.size() - 1));
   CHORUS_RETURN_IF_ERROR(text::ParseBoundedId(f[1], where, "id", kMaxPoseIndex, &v->id));
   double x[6];
   CHORUS_RETURN_IF_ERROR(text::ParseDoubles(f, 2, n, where, "pose", x));
-  v->pose = is2d ? Pose3::FromXYYaw(x[0], x[1], x[2])
-                 : Pose3(QuaternionFromRollPitchYaw(x[3], x[4], x[5]),
-                         Eigen::Vector3d(x[0], x[1], x[2]));
+  v->pose =
+      is2d ? Pose3::FromXYYaw(x[0], x[1], x[2])
+           : Pose3(QuaternionFromRollPitchYaw(x[3], x[4], x[5]), Eigen::Vector3d(x[0], x[1], x[2]));
   return Status::Ok();
 }
 
@@ -242,8 +241,8 @@ Status WriteToro(const PoseGraph& graph, std::ostream& out) {
     if (graph.planar) {
       const Eigen::Matrix3d I = PlanarInformationFrom3D(m.information);
       os << "EDGE2 " << m.from.pose.value() << ' ' << m.to.pose.value() << ' ' << T.t.x() << ' '
-         << T.t.y() << ' ' << T.Yaw() << ' ' << I(0, 0) << ' ' << I(0, 1) << ' ' << I(1, 1)
-         << ' ' << I(2, 2) << ' ' << I(0, 2) << ' ' << I(1, 2) << '\n';
+         << T.t.y() << ' ' << T.Yaw() << ' ' << I(0, 0) << ' ' << I(0, 1) << ' ' << I(1, 1) << ' '
+         << I(2, 2) << ' ' << I(0, 2) << ' ' << I(1, 2) << '\n';
     } else {
       const Eigen::Vector3d rpy = RollPitchYawFromQuaternion(T.q);
       Matrix6d info_euler;

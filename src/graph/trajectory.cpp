@@ -111,8 +111,8 @@ Trajectory TrajectoryOf(const PoseGraph& graph, RobotId robot) {
   Trajectory out;
   for (const GlobalPoseId& id : graph.PosesOf(robot)) {
     const PoseNode& node = graph.poses.at(id);
-    const int64_t t = node.t_ns != kNoTimestamp ? node.t_ns
-                                                : int64_t(id.pose.value()) * 1'000'000'000LL;
+    const int64_t t =
+        node.t_ns != kNoTimestamp ? node.t_ns : int64_t(id.pose.value()) * 1'000'000'000LL;
     out.push_back({t, node.T_world_body});
   }
   return out;

@@ -56,8 +56,8 @@ Result<PoseGraph> ParseVertigoGroundTruth(std::istream& poses, const std::string
     m.to = GlobalPoseId(RobotId(0), PoseId(to));
     for (const GlobalPoseId& id : {m.from, m.to})
       if (!graph.HasPose(id))
-        return where.Error("edge refers to pose " + std::to_string(id.pose.value()) +
-                           " which " + poses_source + " does not declare");
+        return where.Error("edge refers to pose " + std::to_string(id.pose.value()) + " which " +
+                           poses_source + " does not declare");
     Eigen::Matrix3d I;
     I << u[0], u[1], u[2], u[1], u[3], u[4], u[2], u[4], u[5];
     m.T_from_to = Pose3::FromXYYaw(x[0], x[1], x[2]);

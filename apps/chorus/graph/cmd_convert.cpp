@@ -13,8 +13,7 @@ std::function<int()> Setup(CLI::App& sub) {
     std::string input, output, in_format = "auto", out_format = "auto", json;
   };
   auto a = std::make_shared<Args>();
-  sub.add_option("IN", a->input, "input pose graph (any format `chorus info` reads)")
-      ->required();
+  sub.add_option("IN", a->input, "input pose graph (any format `chorus info` reads)")->required();
   sub.add_option("-o,--output", a->output,
                  "output: .g2o, .graph/.toro, .csv, or a directory with --out-format")
       ->required();

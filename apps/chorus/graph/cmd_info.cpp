@@ -48,8 +48,8 @@ std::function<int()> Setup(CLI::App& sub) {
       std::cout << "  " << std::left << std::setw(30) << name << v.dump() << '\n';
     };
     for (const char* key : {"num_poses", "num_measurements", "num_odometry", "num_loop_closures",
-                            "num_intra_robot_loop_closures", "num_inter_robot",
-                            "num_known_inliers", "num_fixed", "num_robots", "key_format"})
+                            "num_intra_robot_loop_closures", "num_inter_robot", "num_known_inliers",
+                            "num_fixed", "num_robots", "key_format"})
       row(key, j[key]);
     if (graph->Robots().size() > 1)
       for (const auto& r : j["robots"])

@@ -2,9 +2,8 @@
 // Private helpers of the graph subcommands: JSON for ids and graph summaries, writing JSON files.
 
 #include <fstream>
-#include <string>
-
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "chorus/graph/pose_graph.h"
 

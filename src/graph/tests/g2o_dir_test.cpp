@@ -1,10 +1,11 @@
+#include "chorus/graph/g2o_dir.h"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
 #include "chorus/graph/compare.h"
-#include "chorus/graph/g2o_dir.h"
 #include "chorus/testing/data.h"
 #include "test_graphs.h"
 
@@ -76,8 +77,7 @@ TEST(G2oDirectory, WriteThenReadGivesTheSameGraph) {
   for (uint32_t r = 0; r < 3; ++r) {
     PoseGraph part = testing::MakeTrajectoryGraph(rng, 15, 3, false, RobotId(r));
     g.poses.insert(part.poses.begin(), part.poses.end());
-    g.measurements.insert(g.measurements.end(), part.measurements.begin(),
-                          part.measurements.end());
+    g.measurements.insert(g.measurements.end(), part.measurements.begin(), part.measurements.end());
   }
   for (int k = 0; k < 6; ++k) {
     Measurement m;

@@ -1,8 +1,9 @@
+#include "chorus/graph/g2o.h"
+
 #include <gtest/gtest.h>
 
 #include <sstream>
 
-#include "chorus/graph/g2o.h"
 #include "chorus/testing/data.h"
 
 namespace chorus {
@@ -122,11 +123,12 @@ TEST(G2o, ErrorsNameFileAndLine) {
   ASSERT_FALSE(g.ok());
   EXPECT_NE(g.status().message().find("mem.g2o:2"), std::string::npos) << g.status().message();
   EXPECT_FALSE(Parse("").ok());
-  EXPECT_FALSE(Parse("VERTEX_SE2 0 0 0\n").ok());                 // truncated
-  EXPECT_FALSE(Parse("VERTEX_XYZ 0 0 0 0\n").ok());               // unknown tag
+  EXPECT_FALSE(Parse("VERTEX_SE2 0 0 0\n").ok());                        // truncated
+  EXPECT_FALSE(Parse("VERTEX_XYZ 0 0 0 0\n").ok());                      // unknown tag
   EXPECT_FALSE(Parse("VERTEX_SE2 0 0 0 0\nVERTEX_SE2 0 1 1 1\n").ok());  // duplicate
   EXPECT_FALSE(Parse("VERTEX_SE2 0 0 0 0\nVERTEX_SE2 1 0 0 0\n"
-                     "EDGE_SE2 0 1 1 0 0 -1 0 0 1 0 1\n").ok());  // not positive definite
+                     "EDGE_SE2 0 1 1 0 0 -1 0 0 1 0 1\n")
+                   .ok());  // not positive definite
   EXPECT_FALSE(Parse("VERTEX_SE2 0 0 0 0\nEDGE_SE2 0 7 1 0 0 1 0 0 1 0 1\n").ok());  // missing
 }
 

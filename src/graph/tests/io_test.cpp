@@ -1,10 +1,11 @@
+#include "chorus/graph/io.h"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
 #include "chorus/graph/compare.h"
-#include "chorus/graph/io.h"
 #include "chorus/testing/data.h"
 #include "test_graphs.h"
 

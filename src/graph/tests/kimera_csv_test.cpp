@@ -1,3 +1,5 @@
+#include "chorus/graph/kimera_csv.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -7,7 +9,6 @@
 
 #include "chorus/graph/chaining.h"
 #include "chorus/graph/compare.h"
-#include "chorus/graph/kimera_csv.h"
 #include "chorus/testing/data.h"
 #include "test_graphs.h"
 
@@ -37,9 +38,9 @@ TEST(KimeraCsv, ParsesRowsAndMapsInformation) {
   ASSERT_EQ(g->measurements.size(), 3u);
   EXPECT_EQ(g->poses.size(), 4u);  // chained: r0:p0..p2, r1:p0
   const Matrix6d& I = g->measurements[2].information;
-  EXPECT_DOUBLE_EQ(I(0, 0), 4);      // tau
+  EXPECT_DOUBLE_EQ(I(0, 0), 4);  // tau
   EXPECT_DOUBLE_EQ(I(2, 2), 4);
-  EXPECT_DOUBLE_EQ(I(3, 3), 100);    // 2 kappa
+  EXPECT_DOUBLE_EQ(I(3, 3), 100);  // 2 kappa
   EXPECT_DOUBLE_EQ(I(5, 5), 100);
   EXPECT_DOUBLE_EQ(I(0, 3), 0);
   EXPECT_TRUE(g->measurements[0].IsOdometry());
@@ -121,8 +122,7 @@ TEST(KimeraCsv, DirectoryRoundTrip) {
   // comparable, then re-chain poses as the reader will.
   std::stable_sort(g.measurements.begin(), g.measurements.end(),
                    [](const Measurement& a, const Measurement& b) {
-                     return std::min(a.from.robot, a.to.robot) <
-                            std::min(b.from.robot, b.to.robot);
+                     return std::min(a.from.robot, a.to.robot) < std::min(b.from.robot, b.to.robot);
                    });
   g.poses.clear();
   ASSERT_TRUE(InitializeMissingPosesByChaining(&g, ReferencedPoses(g)).ok());

@@ -41,7 +41,10 @@ struct Case {
   int line;  // expected line in the message; 0: the file name suffices (empty files)
 };
 
-const std::string kGarbage = std::string("\x7f" "ELF\x02\x01\x01\0\0\0\xff\xfe\n\x01\x02", 16);
+const std::string kGarbage = std::string(
+    "\x7f"
+    "ELF\x02\x01\x01\0\0\0\xff\xfe\n\x01\x02",
+    16);
 
 void RunCases(const std::string& format, const Reader& read, const std::string& ext,
               const std::vector<Case>& cases) {
@@ -82,7 +85,9 @@ TEST(Malformed, G2o) {
                {"non-unit quaternion", "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 2\n", 1},
                {"zero quaternion",
                 "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\nVERTEX_SE3:QUAT 1 0 0 0 0 0 0 1\n"
-                "EDGE_SE3:QUAT 0 1 0 0 0 0 0 0 0" + Se3Info() + "\n", 3},
+                "EDGE_SE3:QUAT 0 1 0 0 0 0 0 0 0" +
+                    Se3Info() + "\n",
+                3},
                {"negative id", "VERTEX_SE2 -3 0 0 0\n", 1},
                {"overflowing id", "VERTEX_SE2 99999999999999999999999 0 0 0\n", 1},
                {"absurd plain id", "VERTEX_SE2 1152921504606846976 0 0 0\n", 1},
@@ -224,8 +229,7 @@ TEST(Malformed, DirectoriesNameTheBadFile) {
   std::ofstream(any / "graph", std::ios::binary) << kGarbage;
   const Status st = kAny((any / "graph").string());
   ASSERT_FALSE(st.ok());
-  EXPECT_NE(st.message().find((any / "graph").string() + ":1"), std::string::npos)
-      << st.message();
+  EXPECT_NE(st.message().find((any / "graph").string() + ":1"), std::string::npos) << st.message();
 }
 
 // Random corruptions of valid files: every reader either succeeds or fails naming its input;
@@ -236,10 +240,12 @@ using StreamReader = std::function<Status(std::istream& in, const std::string& s
 TEST(Malformed, RandomCorruptionsNeverCrash) {
   const std::string g2o =
       "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\nVERTEX_SE3:QUAT 1 1 0 0 0 0 0 1\n"
-      "EDGE_SE3:QUAT 0 1 1 0 0 0 0 0 1" + Se3Info() + "\nFIX 0\n";
+      "EDGE_SE3:QUAT 0 1 1 0 0 0 0 0 1" +
+      Se3Info() + "\nFIX 0\n";
   const std::string toro =
       "VERTEX3 0 0 0 0 0 0 0\nVERTEX3 1 1 0 0 0 0 0\n"
-      "EDGE3 0 1 1 0 0 0 0 0" + Se3Info() + "\n";
+      "EDGE3 0 1 1 0 0 0 0 0" +
+      Se3Info() + "\n";
   const std::string csv = kHeader + kRow + "0,1,1,0,0,0,0,1,2,0,0,100,10,0,0.5\n";
   const std::string tum = "1.0 0 0 0 0 0 0 1\n2.0 1 0 0 0 0 0 1\n";
   const StreamReader parse_g2o = [](std::istream& in, const std::string& src) {
@@ -276,9 +282,14 @@ TEST(Malformed, RandomCorruptionsNeverCrash) {
       for (int e = 0; e < edits && !s.empty(); ++e) {
         const size_t pos = rng() % s.size();
         switch (rng() % 3) {
-          case 0: s[pos] = alphabet[rng() % alphabet.size()]; break;
-          case 1: s.erase(pos, 1 + rng() % 8); break;
-          default: s.insert(pos, 1, alphabet[rng() % alphabet.size()]);
+          case 0:
+            s[pos] = alphabet[rng() % alphabet.size()];
+            break;
+          case 1:
+            s.erase(pos, 1 + rng() % 8);
+            break;
+          default:
+            s.insert(pos, 1, alphabet[rng() % alphabet.size()]);
         }
       }
       std::istringstream in(s);

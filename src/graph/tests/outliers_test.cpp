@@ -1,9 +1,10 @@
+#include "chorus/graph/outliers.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <set>
 
-#include "chorus/graph/outliers.h"
 #include "chorus/graph/split.h"
 #include "test_graphs.h"
 
@@ -67,8 +68,7 @@ TEST_P(OutlierModes, FractionFlagsInformationAndDeterminism) {
     if (m.IsLoopClosure()) traces.push_back(m.information.trace());
   std::sort(traces.begin(), traces.end());
   std::set<std::pair<GlobalPoseId, GlobalPoseId>> pairs;
-  for (const Measurement& m : base.measurements)
-    pairs.insert(std::minmax(m.from, m.to));
+  for (const Measurement& m : base.measurements) pairs.insert(std::minmax(m.from, m.to));
   for (size_t idx : inj->outlier_indices) {
     ASSERT_LT(idx, g.measurements.size());
     const Measurement& m = g.measurements[idx];
@@ -82,8 +82,8 @@ TEST_P(OutlierModes, FractionFlagsInformationAndDeterminism) {
       EXPECT_NEAR(m.T_from_to.q.y(), 0.0, 1e-9);
     }
     if (mode == OutlierMode::kLocal) {
-      const int64_t d = static_cast<int64_t>(m.to.pose.value()) -
-                        static_cast<int64_t>(m.from.pose.value());
+      const int64_t d =
+          static_cast<int64_t>(m.to.pose.value()) - static_cast<int64_t>(m.from.pose.value());
       EXPECT_GE(std::abs(d), 2);
       EXPECT_LE(std::abs(d), 10);
     }
@@ -105,11 +105,11 @@ TEST_P(OutlierModes, FractionFlagsInformationAndDeterminism) {
   EXPECT_LT(same, k);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    All, OutlierModes,
-    ::testing::Combine(::testing::Values(OutlierMode::kRandom, OutlierMode::kLocal,
-                                         OutlierMode::kGroup),
-                       ::testing::Bool()));
+INSTANTIATE_TEST_SUITE_P(All, OutlierModes,
+                         ::testing::Combine(::testing::Values(OutlierMode::kRandom,
+                                                              OutlierMode::kLocal,
+                                                              OutlierMode::kGroup),
+                                            ::testing::Bool()));
 
 // Group outliers are mutually consistent: moving the second segment rigidly by the group's wrong
 // offset satisfies every edge of the group exactly.
@@ -131,8 +131,8 @@ TEST(Outliers, GroupsAreMutuallyConsistent) {
       const Measurement& m = g.measurements[inj->outlier_indices[start + j]];
       EXPECT_EQ(m.from.pose.value(), first.from.pose.value() + j);
       EXPECT_EQ(m.to.pose.value(), first.to.pose.value() + j);
-      const Pose3 expected = (g.pose(first.from).Inverse() * g.pose(m.from)).Inverse() *
-                             T_wrong * (g.pose(first.to).Inverse() * g.pose(m.to));
+      const Pose3 expected = (g.pose(first.from).Inverse() * g.pose(m.from)).Inverse() * T_wrong *
+                             (g.pose(first.to).Inverse() * g.pose(m.to));
       EXPECT_LT(TranslationDistance(expected, m.T_from_to), 1e-9);
       EXPECT_LT(RotationDistance(expected, m.T_from_to), 1e-9);
     }

@@ -1,10 +1,11 @@
+#include "chorus/graph/split.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
 
 #include "chorus/graph/compare.h"
 #include "chorus/graph/g2o.h"
-#include "chorus/graph/split.h"
 #include "chorus/testing/data.h"
 #include "test_graphs.h"
 

@@ -1,10 +1,11 @@
+#include "chorus/graph/toro.h"
+
 #include <gtest/gtest.h>
 
 #include <numbers>
 #include <sstream>
 
 #include "chorus/graph/compare.h"
-#include "chorus/graph/toro.h"
 #include "test_graphs.h"
 
 namespace chorus {
@@ -96,8 +97,8 @@ TEST(Toro, EulerInformationMatchesFiniteDifferences) {
 }
 
 TEST(Toro, RejectsGimbalLock) {
-  auto g = Parse(
-      "EDGE3 0 1 1 0 0 0 1.5707963267948966 0 1 0 0 0 0 0 1 0 0 0 0 1 0 0 0 1 0 0 1 0 1\n");
+  auto g =
+      Parse("EDGE3 0 1 1 0 0 0 1.5707963267948966 0 1 0 0 0 0 0 1 0 0 0 0 1 0 0 0 1 0 0 1 0 1\n");
   ASSERT_FALSE(g.ok());
   EXPECT_NE(g.status().message().find("mem.graph:1"), std::string::npos);
   EXPECT_NE(g.status().message().find("gimbal"), std::string::npos);
@@ -107,7 +108,8 @@ TEST(Toro, RejectsGimbalLock) {
   Measurement m;
   m.from = {0, 0};
   m.to = {0, 1};
-  m.T_from_to = Pose3(QuaternionFromRollPitchYaw(0, std::numbers::pi / 2, 0), Eigen::Vector3d::Zero());
+  m.T_from_to =
+      Pose3(QuaternionFromRollPitchYaw(0, std::numbers::pi / 2, 0), Eigen::Vector3d::Zero());
   graph.measurements.push_back(m);
   std::ostringstream out;
   EXPECT_FALSE(WriteToro(graph, out).ok());

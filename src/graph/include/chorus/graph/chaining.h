@@ -12,8 +12,7 @@ namespace chorus {
 // Gives every pose in `referenced` that the graph lacks an initial guess by composing
 // measurements outward from the existing poses along a spanning tree, preferring odometry.
 // A connected component without any existing pose is rooted at identity at its smallest id.
-Status InitializeMissingPosesByChaining(PoseGraph* graph,
-                                        const std::set<GlobalPoseId>& referenced);
+Status InitializeMissingPosesByChaining(PoseGraph* graph, const std::set<GlobalPoseId>& referenced);
 
 // Every endpoint of every measurement of the graph.
 std::set<GlobalPoseId> ReferencedPoses(const PoseGraph& graph);

@@ -53,6 +53,7 @@ struct GraphDiffOptions {
 
 // Empty when the graphs are equal under `options`; otherwise the first difference found (or why
 // the options are invalid).
-std::string DiffGraphs(const PoseGraph& a, const PoseGraph& b, const GraphDiffOptions& options = {});
+std::string DiffGraphs(const PoseGraph& a, const PoseGraph& b,
+                       const GraphDiffOptions& options = {});
 
 }  // namespace chorus

@@ -22,13 +22,13 @@
 namespace chorus {
 
 enum class GraphFormat {
-  kAuto,                 // detect (reading) / from the extension (writing)
-  kG2o,                  // one g2o file
-  kToro,                 // one TORO file
-  kKimeraCsv,            // one Kimera CSV file
-  kKimeraCsvDirectory,   // robot<K>/measurements.csv
-  kG2oDirectory,         // one g2o file per robot
-  kVertigoGroundTruth,   // poses.txt + edges.txt (read only)
+  kAuto,                // detect (reading) / from the extension (writing)
+  kG2o,                 // one g2o file
+  kToro,                // one TORO file
+  kKimeraCsv,           // one Kimera CSV file
+  kKimeraCsvDirectory,  // robot<K>/measurements.csv
+  kG2oDirectory,        // one g2o file per robot
+  kVertigoGroundTruth,  // poses.txt + edges.txt (read only)
 };
 // "auto", "g2o", "toro", "kimera-csv", "kimera-csv-dir", "g2o-dir", "vertigo-gt".
 const char* ToString(GraphFormat format);
