@@ -3,7 +3,8 @@
 chorus_add_library(distributed
   SOURCES block_system.cpp linearize.cpp local_problem.cpp reduced_solver.cpp round_solver.cpp
           frame_init.cpp agent.cpp agent_round.cpp driver.cpp codec.cpp summary.cpp team.cpp
-  DEPS chorus::solver chorus::graph chorus::geometry chorus::common)
+  DEPS chorus::solver chorus::graph chorus::geometry chorus::common
+  PRIVATE_DEPS SuiteSparse::CHOLMOD)
 chorus_add_proto(chorus_distributed
   FILES ${CMAKE_CURRENT_SOURCE_DIR}/proto/chorus/distributed/messages.proto)
 

@@ -180,7 +180,8 @@ void Agent::Impl::MaybeBuildProblem(double now) {
   }
   round.problem = std::move(problem).value();
   ReportMsg report =
-      round.problem->Start(true, kernel.get(), options.gnc.weight_tolerance);
+      round.problem->Start(true, kernel.get(), options.gnc.weight_tolerance,
+                           options.initial_damping);
   report.round_id = round.id;
   report.iteration = 0;
   round.iteration = 0;
@@ -283,6 +284,7 @@ void Agent::Impl::EndRound(const CommandMsg* final_command, RoundStopReason reas
     s.final_cost = round.solver->final_cost();
     s.candidates = round.solver->candidates();
     s.inliers = round.solver->inliers();
+    s.cost_history = round.solver->cost_history();
     s.stop_reason = reason;
     s.end_s = now;
     led.push_back(s);

@@ -1,5 +1,6 @@
 #include "block_system.h"
 
+#include <algorithm>
 #include <queue>
 
 #include "chorus/common/check.h"
@@ -29,6 +30,23 @@ void BlockSystem::AddHessian(int i, int j, const Matrix6d& block) {
   a->second += block;
   auto [b, ins_b] = vars_[j].neighbors.try_emplace(i, Matrix6d::Zero());
   b->second += block.transpose();
+}
+
+void BlockSystem::AddDamping(double lambda) {
+  if (lambda <= 0.0) return;
+  for (Var& v : vars_)
+    for (int k = 0; k < 6; ++k) v.H(k, k) += lambda * std::clamp(v.H(k, k), 1e-6, 1e32);
+}
+
+double BlockSystem::ModelValue(const std::vector<Vector6d>& delta) const {
+  CHORUS_CHECK(delta.size() == vars_.size());
+  double value = 0.0;
+  for (size_t i = 0; i < vars_.size(); ++i) {
+    const Var& v = vars_[i];
+    value += v.g.dot(delta[i]) + 0.5 * delta[i].dot(v.H * delta[i]);
+    for (const auto& [j, H_ij] : v.neighbors) value += 0.5 * delta[i].dot(H_ij * delta[j]);
+  }
+  return value;
 }
 
 BlockSystem::Elimination BlockSystem::Eliminate(const std::vector<bool>& eligible,

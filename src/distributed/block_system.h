@@ -22,6 +22,11 @@ class BlockSystem {
   void AddHessian(int i, int j, const Matrix6d& block);
   void AddGradient(int i, const Vector6d& g) { vars_[i].g += g; }
 
+  // Adds lambda * diag(H), each entry clamped to [1e-6, 1e32], to the diagonal (LM damping).
+  void AddDamping(double lambda);
+  // The quadratic model g^T d + 0.5 d^T H d for increments d of every variable.
+  double ModelValue(const std::vector<Vector6d>& delta) const;
+
   struct EliminatedVar {
     int var;
     Eigen::LDLT<Matrix6d> H_pp;                          // factorized diagonal block

@@ -84,6 +84,7 @@ pb::Message ToProto(const Message& message) {
           p->set_cost_before_update(m.cost_before_update);
           p->set_cost(m.cost);
           p->set_max_translation_change_m(m.max_translation_change_m);
+          p->set_model_decrease(m.model_decrease);
           p->set_has_prior(m.has_prior);
           p->set_prior_robot(m.prior_pose.robot.value());
           p->set_prior_pose(m.prior_pose.pose.value());
@@ -107,6 +108,7 @@ pb::Message ToProto(const Message& message) {
           p->set_c2(m.c2);
           p->set_finish(m.finish);
           p->set_stop_reason(static_cast<uint32_t>(m.stop_reason));
+          p->set_damping(m.damping);
         } else if constexpr (std::is_same_v<T, WeightsMsg>) {
           auto* p = out.mutable_weights();
           p->set_owner(m.owner.value());
@@ -270,6 +272,7 @@ Result<Message> Decode(const std::string& bytes, size_t max_bytes) {
       m.cost_before_update = s.cost_before_update();
       m.cost = s.cost();
       m.max_translation_change_m = s.max_translation_change_m();
+      m.model_decrease = s.model_decrease();
       m.has_prior = s.has_prior();
       m.prior_pose = GlobalPoseId(s.prior_robot(), s.prior_pose());
       m.gnc.candidates = s.gnc().candidates();
@@ -278,7 +281,8 @@ Result<Message> Decode(const std::string& bytes, size_t max_bytes) {
       m.gnc.inliers = s.gnc().inliers();
       m.gnc.max_r2 = s.gnc().max_r2();
       if (!std::isfinite(m.cost) || !std::isfinite(m.cost_before_update) ||
-          !std::isfinite(m.max_translation_change_m) || !std::isfinite(m.gnc.max_r2))
+          !std::isfinite(m.max_translation_change_m) || !std::isfinite(m.gnc.max_r2) ||
+          !std::isfinite(m.model_decrease))
         return Bad("report", "non-finite cost or statistic");
       CHORUS_ASSIGN_OR_RETURN(m.system, Get(s.system()));
       return Message(m);
@@ -291,7 +295,8 @@ Result<Message> Decode(const std::string& bytes, size_t max_bytes) {
       m.iteration = s.iteration();
       m.rollback = s.rollback();
       if (s.deltas_size() % 6 != 0) return Bad("command", "increments are not 6-vectors");
-      if (!AllFinite(s.deltas()) || !std::isfinite(s.mu()) || !std::isfinite(s.c2()))
+      if (!AllFinite(s.deltas()) || !std::isfinite(s.mu()) || !std::isfinite(s.c2()) ||
+          !(s.damping() >= 0.0) || !std::isfinite(s.damping()))
         return Bad("command", "non-finite values");
       for (int k = 0; k < s.deltas_size(); k += 6)
         m.deltas.push_back(Eigen::Map<const Vector6d>(s.deltas().data() + k));
@@ -302,6 +307,7 @@ Result<Message> Decode(const std::string& bytes, size_t max_bytes) {
       m.weights = static_cast<WeightUpdate>(s.weights());
       m.mu = s.mu();
       m.c2 = s.c2();
+      m.damping = s.damping();
       m.finish = s.finish();
       m.stop_reason = static_cast<RoundStopReason>(s.stop_reason());
       return Message(m);

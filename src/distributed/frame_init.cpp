@@ -1,5 +1,7 @@
 #include "frame_init.h"
 
+#include <Eigen/Cholesky>
+
 #include "chorus/solver/pose_averaging.h"
 #include "linearize.h"
 
@@ -19,6 +21,18 @@ Pose3 Candidate(const Measurement& m, bool mine_is_from, const Pose3& T_world_ot
 Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
                                     const std::map<GlobalPoseId, Pose3>& neighbor_poses,
                                     const FrameInitOptions& options) {
+  // Odometry path length from the first own pose, per own pose.
+  std::map<GlobalPoseId, double> path_length;
+  {
+    double s = 0.0;
+    const Pose3* prev = nullptr;
+    for (const GlobalPoseId& id : graph.PosesOf(self)) {
+      const Pose3& T = graph.pose(id);
+      if (prev) s += (T.t - prev->t).norm();
+      path_length[id] = s;
+      prev = &T;
+    }
+  }
   std::vector<Pose3> candidates;
   std::vector<Matrix6d> information;
   for (const Measurement& m : graph.measurements) {
@@ -41,10 +55,18 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
       const Vector6d minus = Between(T0, Candidate(m, mine_is_from, it->second, T_local_mine, -e));
       J.col(k) = (plus - minus) / (2.0 * h);
     }
-    const Eigen::FullPivLU<Matrix6d> lu(J);
-    if (!lu.isInvertible()) continue;
-    const Matrix6d J_inv = lu.inverse();
-    Matrix6d info = J_inv.transpose() * m.information * J_inv;
+    const Eigen::LDLT<Matrix6d> info_ldlt(m.information);
+    if (info_ldlt.info() != Eigen::Success) continue;
+    Matrix6d cov = J * info_ldlt.solve(Matrix6d::Identity()) * J.transpose();
+    const double s = path_length[mine];
+    const double sigma_r = options.rotation_floor_rad + options.rotation_drift_rad_per_m * s;
+    const double sigma_t = options.translation_floor_m + options.translation_drift * s +
+                           T_local_mine.t.norm() * sigma_r;
+    cov.topLeftCorner<3, 3>() += sigma_t * sigma_t * Eigen::Matrix3d::Identity();
+    cov.bottomRightCorner<3, 3>() += sigma_r * sigma_r * Eigen::Matrix3d::Identity();
+    const Eigen::LDLT<Matrix6d> cov_ldlt(0.5 * (cov + cov.transpose()));
+    if (cov_ldlt.info() != Eigen::Success) continue;
+    Matrix6d info = cov_ldlt.solve(Matrix6d::Identity());
     info = 0.5 * (info + info.transpose());
     candidates.push_back(T0);
     information.push_back(info);

@@ -146,7 +146,7 @@ double LocalProblem::Cost(const State& s) const {
   return c;
 }
 
-void LocalProblem::Linearize(State* s, double* cost) const {
+void LocalProblem::Linearize(State* s, double damping, double* cost) const {
   s->system = BlockSystem();
   for (size_t v = 0; v < ids_.size(); ++v) s->system.AddVariable(ids_[v]);
   double c = 0.0;
@@ -175,6 +175,8 @@ void LocalProblem::Linearize(State* s, double* cost) const {
     s->system.AddHessian(v, v, prior.precision * J.transpose() * J);
     s->system.AddGradient(v, prior.precision * J.transpose() * r);
   }
+  s->undamped = s->system;
+  s->system.AddDamping(damping);
   s->elimination = s->system.Eliminate(eligible_, max_elimination_degree_);
   *cost = c;
 }
@@ -206,14 +208,16 @@ GncReport LocalProblem::UpdateWeights(const CommandMsg& command, const GncKernel
   return report;
 }
 
-ReportMsg LocalProblem::MakeReport(State* s, double cost_before_update, double max_change,
+ReportMsg LocalProblem::MakeReport(State* s, double damping, double cost_before_update,
+                                   double max_change, double model_decrease,
                                    const GncReport& gnc) {
   ReportMsg report;
   report.robot = self_;
   report.cost_before_update = cost_before_update;
   report.max_translation_change_m = max_change;
+  report.model_decrease = model_decrease;
   report.gnc = gnc;
-  Linearize(s, &report.cost);
+  Linearize(s, damping, &report.cost);
   report.system = s->system.Export(s->elimination);
   s->num_exported = report.system.vars.size();
   if (prior_) {
@@ -224,26 +228,28 @@ ReportMsg LocalProblem::MakeReport(State* s, double cost_before_update, double m
 }
 
 ReportMsg LocalProblem::Start(bool reset_weights, const GncKernel* kernel,
-                              double weight_tolerance) {
+                              double weight_tolerance, double damping) {
   CommandMsg none;
   none.weights = reset_weights ? WeightUpdate::kReset : WeightUpdate::kNone;
   const double before = Cost(current_);
   const GncReport gnc = UpdateWeights(none, kernel, weight_tolerance, &current_);
-  ReportMsg report = MakeReport(&current_, before, 0.0, gnc);
+  ReportMsg report = MakeReport(&current_, damping, before, 0.0, 0.0, gnc);
   previous_ = current_;
   return report;
 }
 
-double LocalProblem::Apply(const CommandMsg& command) {
+double LocalProblem::Apply(const CommandMsg& command, double* model_decrease) {
   // The step was computed from the system of the state it applies to.
   if (!command.rollback) previous_ = std::move(current_);
   State next;
   next.poses = previous_.poses;
   next.weights = previous_.weights;
   double max_change = 0.0;
+  if (model_decrease) *model_decrease = 0.0;
   if (!command.deltas.empty()) {
     const std::vector<Vector6d> delta =
         previous_.system.BackSubstitute(previous_.elimination, command.deltas);
+    if (model_decrease) *model_decrease = -previous_.undamped.ModelValue(delta);
     for (size_t v = 0; v < next.poses.size(); ++v) {
       next.poses[v] = Retract(next.poses[v], delta[v]);
       if (own_[v]) max_change = std::max(max_change, delta[v].head<3>().norm());
@@ -255,10 +261,11 @@ double LocalProblem::Apply(const CommandMsg& command) {
 
 ReportMsg LocalProblem::Iterate(const CommandMsg& command, const GncKernel* kernel,
                                 double weight_tolerance) {
-  const double max_change = Apply(command);
+  double model_decrease = 0.0;
+  const double max_change = Apply(command, &model_decrease);
   const double before = Cost(current_);
   const GncReport gnc = UpdateWeights(command, kernel, weight_tolerance, &current_);
-  return MakeReport(&current_, before, max_change, gnc);
+  return MakeReport(&current_, command.damping, before, max_change, model_decrease, gnc);
 }
 
 bool LocalProblem::ValidCommand(const CommandMsg& command, std::string* why) const {

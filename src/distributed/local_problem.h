@@ -49,12 +49,14 @@ class LocalProblem {
   // and returns the report for the leader. `kernel` may be null (no robust estimation).
   ReportMsg Iterate(const CommandMsg& command, const GncKernel* kernel, double weight_tolerance);
   // Applies a command's rollback and step only (the round's final command). Returns the
-  // largest translation change of an own pose.
-  double Apply(const CommandMsg& command);
+  // largest translation change of an own pose; `model_decrease` (optional) receives the
+  // decrease the undamped model predicted for the step.
+  double Apply(const CommandMsg& command, double* model_decrease = nullptr);
   // False (with the reason) when a command's increments do not fit the reported system.
   bool ValidCommand(const CommandMsg& command, std::string* why) const;
   // The first report of a round (no step; weights reset to 1 when `reset_weights`).
-  ReportMsg Start(bool reset_weights, const GncKernel* kernel, double weight_tolerance);
+  ReportMsg Start(bool reset_weights, const GncKernel* kernel, double weight_tolerance,
+                  double damping);
 
   // Writes the own poses and the weights of the measurements this robot owns back to `graph`.
   void WriteBack(PoseGraph* graph) const;
@@ -74,18 +76,19 @@ class LocalProblem {
   struct State {
     std::vector<Pose3> poses;     // per variable
     std::vector<double> weights;  // per factor
-    BlockSystem system;
+    BlockSystem undamped;  // the linearization, before damping and elimination
+    BlockSystem system;    // damped, after elimination
     BlockSystem::Elimination elimination;
     size_t num_exported = 0;  // variables of the reported system
   };
 
-  void Linearize(State* state, double* cost) const;
+  void Linearize(State* state, double damping, double* cost) const;
   double Cost(const State& state) const;
   std::vector<double> SquaredResiduals(const State& state) const;
   GncReport UpdateWeights(const CommandMsg& command, const GncKernel* kernel,
                           double weight_tolerance, State* state) const;
-  ReportMsg MakeReport(State* state, double cost_before_update, double max_change,
-                       const GncReport& gnc);
+  ReportMsg MakeReport(State* state, double damping, double cost_before_update,
+                       double max_change, double model_decrease, const GncReport& gnc);
 
   RobotId self_;
   std::vector<GlobalPoseId> ids_;          // per variable

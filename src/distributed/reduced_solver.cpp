@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <numeric>
 
-#include <Eigen/SparseCholesky>
+#include <Eigen/CholmodSupport>
 #include <Eigen/SparseCore>
 
 namespace chorus::distributed {
@@ -19,7 +19,8 @@ bool ReducedProblem::AllFinite() const {
 }
 
 struct ReducedSolver::Impl {
-  Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt;
+  // Supernodal CHOLMOD (SuiteSparse), as the centralized solver's Ceres uses.
+  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt;
   std::vector<int> pattern_key;  // (i, j) list of the last analyzed pattern
 };
 
@@ -35,8 +36,8 @@ int Find(std::vector<int>& parent, int x) {
 
 }  // namespace
 
-bool ReducedSolver::Solve(const ReducedProblem& p, double lambda, double gauge_precision,
-                          std::vector<Vector6d>* dx, double* predicted) {
+bool ReducedSolver::Solve(const ReducedProblem& p, double gauge_precision,
+                          std::vector<Vector6d>* dx) {
   const int n = static_cast<int>(p.vars.size());
   // Gauge: components of the block graph without an anchor get a prior on their smallest var.
   std::vector<int> parent(n);
@@ -58,10 +59,8 @@ bool ReducedSolver::Solve(const ReducedProblem& p, double lambda, double gauge_p
   triplets.reserve(size_t(n) * 21 + p.off_diagonal.size() * 36);
   for (int v = 0; v < n; ++v) {
     Matrix6d H = p.diagonal[v];
-    for (int k = 0; k < 6; ++k) {
-      H(k, k) += lambda * std::clamp(p.diagonal[v](k, k), 1e-6, 1e32);
-      if (gauge[v]) H(k, k) += gauge_precision;
-    }
+    if (gauge[v])
+      for (int k = 0; k < 6; ++k) H(k, k) += gauge_precision;
     for (int c = 0; c < 6; ++c)
       for (int r = c; r < 6; ++r) triplets.emplace_back(6 * v + r, 6 * v + c, H(r, c));
   }
@@ -89,13 +88,6 @@ bool ReducedSolver::Solve(const ReducedProblem& p, double lambda, double gauge_p
   if (!x.allFinite()) return false;
   dx->resize(n);
   for (int v = 0; v < n; ++v) (*dx)[v] = gauge[v] ? Vector6d::Zero() : Vector6d(x.segment<6>(6 * v));
-  // Model reduction -(g^T dx + 0.5 dx^T H dx) - offset, with the undamped H.
-  double quad = 0.0;
-  for (int v = 0; v < n; ++v) quad += (*dx)[v].dot(p.diagonal[v] * (*dx)[v]);
-  for (const auto& b : p.off_diagonal) quad += 2.0 * (*dx)[b.i].dot(b.H * (*dx)[b.j]);
-  double lin = 0.0;
-  for (int v = 0; v < n; ++v) lin += p.gradient[v].dot((*dx)[v]);
-  *predicted = -(lin + 0.5 * quad) - p.model_offset;
   return true;
 }
 

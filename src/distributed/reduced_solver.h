@@ -27,12 +27,10 @@ class ReducedSolver {
  public:
   ReducedSolver();
   ~ReducedSolver();
-  // Solves (H + lambda D + G) dx = -g, D = diag(H) clamped to [1e-6, 1e32], G a prior of
-  // `gauge_precision` on the smallest variable of every connected component without an anchor.
-  // `predicted` is the model's cost reduction for dx (eliminated variables included). Returns
-  // false when the matrix is not positive definite.
-  bool Solve(const ReducedProblem& problem, double lambda, double gauge_precision,
-             std::vector<Vector6d>* dx, double* predicted);
+  // Solves (H + G) dx = -g (H arrives damped by the members), G a prior of `gauge_precision` on
+  // the smallest variable of every connected component without an anchor (whose increment is
+  // then zero). Returns false when the matrix is not positive definite.
+  bool Solve(const ReducedProblem& problem, double gauge_precision, std::vector<Vector6d>* dx);
 
  private:
   struct Impl;

@@ -6,6 +6,7 @@
 #include <unordered_map>
 
 #include "chorus/common/log.h"
+#include "chorus/common/timer.h"
 #include "reduced_solver.h"
 
 namespace chorus::distributed {
@@ -74,31 +75,33 @@ Status RoundSolver::Assemble(const std::map<RobotId, ReportMsg>& reports) {
   return Status::Ok();
 }
 
-bool RoundSolver::SolveStep(std::map<RobotId, std::vector<Vector6d>>* deltas, double* predicted) {
+bool RoundSolver::SolveStep(std::map<RobotId, std::vector<Vector6d>>* deltas) {
   std::vector<Vector6d> dx;
-  for (int attempt = 0; attempt < 10; ++attempt) {
-    if (solver_->Solve(system_->problem, lambda_, options_.prior_precision, &dx, predicted)) {
-      for (const auto& [robot, vars] : system_->member_vars) {
-        std::vector<Vector6d>& d = (*deltas)[robot];
-        d.clear();
-        d.reserve(vars.size());
-        for (int v : vars) d.push_back(dx[v]);
-      }
-      return true;
-    }
-    lambda_ = std::max(lambda_ * 10.0, 1e-6);  // not positive definite: damp more
+  Timer t;
+  const bool ok = solver_->Solve(system_->problem, options_.prior_precision, &dx);
+  Log().debug("reduced solve: {} variables, {} blocks, {} s", system_->problem.vars.size(),
+              system_->problem.off_diagonal.size(), t.ElapsedSeconds());
+  if (!ok) return false;
+  for (const auto& [robot, vars] : system_->member_vars) {
+    std::vector<Vector6d>& d = (*deltas)[robot];
+    d.clear();
+    d.reserve(vars.size());
+    for (int v : vars) d.push_back(dx[v]);
   }
-  return false;
+  return true;
 }
 
 RoundSolver::Decision RoundSolver::Commands(const std::map<RobotId, ReportMsg>& reports,
                                             bool with_step, bool rollback,
                                             WeightUpdate weights) {
-  Decision d;
   std::map<RobotId, std::vector<Vector6d>> deltas;
-  if (with_step) {
-    if (!SolveStep(&deltas, &predicted_)) return Finish(reports, RoundStopReason::kNumericalFailure);
+  if (with_step && !SolveStep(&deltas)) {
+    // Not positive definite: more damping, then the same step.
+    lambda_ = std::max(lambda_ * 10.0, 1e-6);
+    if (lambda_ > 1e16) return Finish(reports, RoundStopReason::kNumericalFailure);
+    return Redamp(reports, rollback, weights);
   }
+  Decision d;
   for (const auto& [robot, report] : reports) {
     CommandMsg& c = d.commands[robot];
     c.round_id = report.round_id;
@@ -107,10 +110,19 @@ RoundSolver::Decision RoundSolver::Commands(const std::map<RobotId, ReportMsg>& 
     c.weights = weights;
     c.mu = weights == WeightUpdate::kGnc ? mu_ : 0.0;
     c.c2 = c2_;
+    c.damping = lambda_;
     if (with_step) c.deltas = std::move(deltas[robot]);
   }
   step_pending_ = with_step;
   pending_weights_ = weights;
+  return d;
+}
+
+RoundSolver::Decision RoundSolver::Redamp(const std::map<RobotId, ReportMsg>& reports,
+                                          bool rollback, WeightUpdate retry_weights) {
+  Decision d = Commands(reports, false, rollback, WeightUpdate::kNone);
+  redamp_pending_ = true;
+  retry_weights_ = retry_weights;
   return d;
 }
 
@@ -146,13 +158,21 @@ bool RoundSolver::SolveConverged(double relative_decrease, double max_change) co
 }
 
 Result<RoundSolver::Decision> RoundSolver::Step(const std::map<RobotId, ReportMsg>& reports) {
+  Result<Decision> d = StepImpl(reports);
+  cost_history_.push_back(f_ref_);
+  return d;
+}
+
+Result<RoundSolver::Decision> RoundSolver::StepImpl(
+    const std::map<RobotId, ReportMsg>& reports) {
   if (phase_ == Phase::kDone) return FailedPrecondition("the round has finished");
   ++iterations_;
-  double f_before = 0.0, f_new = 0.0, max_change = 0.0;
+  double f_before = 0.0, f_new = 0.0, max_change = 0.0, predicted = 0.0;
   GncReport agg;
   for (const auto& [robot, r] : reports) {
     f_before += r.cost_before_update;
     f_new += r.cost;
+    predicted += r.model_decrease;
     max_change = std::max(max_change, r.max_translation_change_m);
     agg.candidates += r.gnc.candidates;
     agg.non_binary += r.gnc.non_binary;
@@ -160,7 +180,7 @@ Result<RoundSolver::Decision> RoundSolver::Step(const std::map<RobotId, ReportMs
     agg.inliers += r.gnc.inliers;
     agg.max_r2 = std::max(agg.max_r2, r.gnc.max_r2);
   }
-  if (!std::isfinite(f_before) || !std::isfinite(f_new))
+  if (!std::isfinite(f_before) || !std::isfinite(f_new) || !std::isfinite(predicted))
     return Finish(reports, RoundStopReason::kNumericalFailure);
   candidates_ = agg.candidates;
   inliers_ = agg.inliers;
@@ -170,13 +190,17 @@ Result<RoundSolver::Decision> RoundSolver::Step(const std::map<RobotId, ReportMs
   if (iterations_ == 1) {
     initial_cost_ = f_new;
     f_ref_ = f_new;
+    Timer ta;
     CHORUS_RETURN_IF_ERROR(Assemble(reports));
+    Log().debug("assemble: {} s", ta.ElapsedSeconds());
     solve_iterations_ = 0;
   } else if (step_pending_) {
     ++lm_iterations_;
     ++solve_iterations_;
     const double actual = f_ref_ - f_before;
-    const double rho = predicted_ > 0.0 ? actual / predicted_ : -1.0;
+    const double rho = predicted > 0.0 ? actual / predicted : -1.0;
+    Log().debug("round solver it {} phase {}: cost {} -> {} (predicted -{}), rho {}, lambda {}",
+                iterations_, int(phase_), f_ref_, f_before, predicted, rho, lambda_);
     if (!(rho > 1e-3)) {
       // Rejected: back to the previous state, more damping.
       lambda_ *= nu_;
@@ -190,15 +214,11 @@ Result<RoundSolver::Decision> RoundSolver::Step(const std::map<RobotId, ReportMs
       }
       if (phase_ != Phase::kGncSteps &&
           (solve_iterations_ >= options_.max_solve_iterations || hopeless)) {
-        // The solve cannot improve further: it ends at the previous state.
-        step_pending_ = false;
-        Decision d = Commands(reports, false, true, WeightUpdate::kNone);
-        // The reports describe the rejected point; the next reports (after the rollback) are
-        // at the accepted one. Mark the solve finished so that the next Step moves on.
+        // The solve cannot improve further: it ends at the previous state (the next reports).
         solve_iterations_ = options_.max_solve_iterations;
-        return d;
+        return Commands(reports, false, true, WeightUpdate::kNone);
       }
-      return Commands(reports, true, true, pending_weights_);
+      return Redamp(reports, true, pending_weights_);
     }
     lambda_ *= std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3));
     lambda_ = std::max(lambda_, 1e-12);
@@ -208,10 +228,14 @@ Result<RoundSolver::Decision> RoundSolver::Step(const std::map<RobotId, ReportMs
     CHORUS_RETURN_IF_ERROR(Assemble(reports));
     step_pending_ = false;
   } else {
-    // Answer to a command without a step (weight update, rollback, or round start).
+    // Answer to a command without a step (weight update, rollback, damping, round start).
     f_ref_ = f_new;
     CHORUS_RETURN_IF_ERROR(Assemble(reports));
     relative_decrease = 0.0;
+    if (redamp_pending_) {
+      redamp_pending_ = false;
+      return Commands(reports, true, false, retry_weights_);
+    }
   }
   if (iterations_ >= options_.max_iterations_per_round)
     return Finish(reports, RoundStopReason::kIterationLimit);

@@ -47,16 +47,25 @@ class RoundSolver {
   size_t inliers() const { return inliers_; }
   size_t candidates() const { return candidates_; }
   const std::string& message() const { return message_; }
+  const std::vector<double>& cost_history() const { return cost_history_; }
 
  private:
   enum class Phase { kLeastSquares, kGncWeights, kGncSteps, kRefine, kClassify, kDone };
   struct Assembled;
 
+  Result<Decision> StepImpl(const std::map<RobotId, ReportMsg>& reports);
   Status Assemble(const std::map<RobotId, ReportMsg>& reports);
-  // Solves the damped system; fills per-member deltas. Returns false on a numerical failure.
-  bool SolveStep(std::map<RobotId, std::vector<Vector6d>>* deltas, double* predicted_reduction);
+  // Solves the (member-damped) reduced system; fills per-member deltas. False when it is not
+  // positive definite.
+  bool SolveStep(std::map<RobotId, std::vector<Vector6d>>* deltas);
+  // Commands for every member. `with_step`: solve and send increments (if the system is not
+  // positive definite, more damping is requested instead).
   Decision Commands(const std::map<RobotId, ReportMsg>& reports, bool with_step, bool rollback,
                     WeightUpdate weights);
+  // Asks the members to re-linearize (after undoing the pending step when `rollback`) with more
+  // damping; the step follows with `retry_weights`.
+  Decision Redamp(const std::map<RobotId, ReportMsg>& reports, bool rollback,
+                  WeightUpdate retry_weights);
   Decision Finish(const std::map<RobotId, ReportMsg>& reports, RoundStopReason reason);
   bool SolveConverged(double relative_decrease, double max_change) const;
 
@@ -69,8 +78,9 @@ class RoundSolver {
   Phase phase_ = Phase::kLeastSquares;
   bool step_pending_ = false;       // the last command carried a step not yet validated
   WeightUpdate pending_weights_ = WeightUpdate::kNone;  // attached to the pending step
-  double predicted_ = 0.0;
-  double lambda_ = 1e-4, nu_ = 2.0;
+  bool redamp_pending_ = false;  // the next reports are re-damped: send the step then
+  WeightUpdate retry_weights_ = WeightUpdate::kNone;
+  double lambda_ = 1e-4, nu_ = 2.0;  // damping the members apply next
   double f_ref_ = 0.0, initial_cost_ = 0.0;
   double mu_ = 0.0;
   int iterations_ = 0, gnc_iterations_ = 0, lm_iterations_ = 0;
@@ -78,6 +88,7 @@ class RoundSolver {
   int refinement_pass_ = 0;
   size_t inliers_ = 0, candidates_ = 0;
   std::string message_;
+  std::vector<double> cost_history_;
 };
 
 }  // namespace chorus::distributed

@@ -1,5 +1,6 @@
 #include "chorus/distributed/summary.h"
 
+#include <cmath>
 #include <sstream>
 
 #include "chorus/distributed/options.h"
@@ -42,6 +43,10 @@ bool Fail(std::string* why, const std::string& msg) {
 
 bool FrameInitOptions::IsValid(std::string* why) const {
   if (min_inliers < 1) return Fail(why, "frame_init.min_inliers must be >= 1");
+  for (double v : {translation_floor_m, translation_drift, rotation_floor_rad,
+                   rotation_drift_rad_per_m})
+    if (!(v >= 0.0) || !std::isfinite(v))
+      return Fail(why, "frame_init drift and floor parameters must be finite and >= 0");
   return averaging.IsValid(why);
 }
 

@@ -1,5 +1,7 @@
 #include "chorus/distributed/team.h"
 
+#include <algorithm>
+
 #include "local_problem.h"
 
 namespace chorus::distributed {
@@ -55,6 +57,92 @@ PoseGraph TeamEstimate(const PoseGraph& team, const std::vector<const Agent*>& a
       auto it = index.find(local_keys[k]);
       if (it != index.end()) out.measurements[it->second].weight = m.weight;
     }
+  }
+  return out;
+}
+
+const char* ToString(TeamInit init) {
+  return init == TeamInit::kGlobal ? "global" : "frame";
+}
+
+bool FromString(const std::string& name, TeamInit* init) {
+  if (name == "global") *init = TeamInit::kGlobal;
+  else if (name == "frame") *init = TeamInit::kOdometryFrames;
+  else return false;
+  return true;
+}
+
+bool TeamRunOptions::IsValid(std::string* why) const {
+  if (!backend.IsValid(why)) return false;
+  if (!(driver.tick_s > 0.0) || !(driver.latency_s >= 0.0)) {
+    if (why) *why = "driver.tick_s must be > 0 and driver.latency_s >= 0";
+    return false;
+  }
+  if (!(max_time_s > 0.0) || !(settle_s >= 0.0)) {
+    if (why) *why = "max_time_s must be > 0 and settle_s >= 0";
+    return false;
+  }
+  return true;
+}
+
+Result<TeamRunResult> RunTeam(const PoseGraph& team, const TeamRunOptions& options) {
+  std::string why;
+  if (!options.IsValid(&why)) return InvalidArgument("TeamRunOptions: " + why);
+  CHORUS_RETURN_IF_ERROR(team.Validate());
+  std::vector<Agent> agents;
+  for (auto& [robot, g] : PerRobotGraphs(team)) {
+    PoseGraph local = g;
+    const bool global = options.init == TeamInit::kGlobal;
+    if (!global) CHORUS_RETURN_IF_ERROR(ToOdometryFrame(&local, robot));
+    Agent a(robot, options.backend);
+    CHORUS_RETURN_IF_ERROR(a.SetGraph(local, global));
+    agents.push_back(std::move(a));
+  }
+  std::vector<Agent*> ptrs;
+  std::vector<const Agent*> cptrs;
+  for (Agent& a : agents) {
+    ptrs.push_back(&a);
+    cptrs.push_back(&a);
+  }
+  InMemoryDriver driver(ptrs, options.driver);
+  TeamRunResult out;
+  std::map<RobotId, size_t> reported;
+  auto collect = [&]() {
+    std::vector<RoundSummary> fresh;
+    for (const Agent& a : agents) {
+      const auto& led = a.led_rounds();
+      for (size_t k = reported[a.id()]; k < led.size(); ++k) fresh.push_back(led[k]);
+      reported[a.id()] = led.size();
+    }
+    std::sort(fresh.begin(), fresh.end(),
+              [](const RoundSummary& x, const RoundSummary& y) { return x.end_s < y.end_s; });
+    for (const RoundSummary& r : fresh) {
+      if (options.on_round) options.on_round(r);
+      out.rounds.push_back(r);
+    }
+  };
+  const double start = driver.now();
+  double quiet_since = start;
+  size_t rounds_seen = 0;
+  driver.Run(options.max_time_s, [&](double t) {
+    collect();
+    bool busy = false;
+    for (const Agent& a : agents) busy = busy || a.in_round();
+    if (busy || out.rounds.size() != rounds_seen || t == start) {
+      quiet_since = t;
+      rounds_seen = out.rounds.size();
+      return false;
+    }
+    return t - quiet_since >= options.settle_s;
+  });
+  collect();
+  out.estimate = TeamEstimate(team, cptrs);
+  out.traffic = driver.traffic();
+  out.simulated_s = driver.now() - start;
+  for (const Agent& a : agents) {
+    out.compute_s[a.id()] = a.compute_s();
+    out.total_compute_s += a.compute_s();
+    if (!a.in_global_frame()) out.not_in_global_frame.push_back(a.id());
   }
   return out;
 }

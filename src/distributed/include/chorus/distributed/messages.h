@@ -100,6 +100,9 @@ struct ReportMsg {
   // ...and with the current weights (the new reference).
   double cost = 0.0;
   double max_translation_change_m = 0.0;  // of the last applied step, over the robot's poses
+  // Cost decrease the undamped quadratic model of this robot's measurements predicted for the
+  // last applied step (the leader sums them to judge the step).
+  double model_decrease = 0.0;
   // The system includes the cluster's gauge prior, on this pose.
   bool has_prior = false;
   GlobalPoseId prior_pose;
@@ -132,6 +135,9 @@ struct CommandMsg {
   bool rollback = false;
   // Increments of the member's reduced-system variables, in the order of its report.
   std::vector<Vector6d> deltas;
+  // Levenberg-Marquardt damping the member adds to its system (lambda * diag, clamped to
+  // [1e-6, 1e32]) before eliminating and reporting it.
+  double damping = 0.0;
   WeightUpdate weights = WeightUpdate::kNone;
   double mu = 0.0;  // kGnc
   double c2 = 0.0;  // kGnc, kClassify: squared noise bound

@@ -17,6 +17,15 @@ struct FrameInitOptions {
   int min_inliers = 3;
   // Robust single-pose averaging (GNC-TLS) settings.
   PoseAveragingOptions averaging;
+  // A candidate's uncertainty is the loop closure's, propagated, plus the drift of this robot's
+  // odometry up to the pose it involves and the error of the neighbour's estimate:
+  //   sigma_t = translation_floor_m + translation_drift * s + |t_local_pose| * sigma_r,
+  //   sigma_r = rotation_floor_rad + rotation_drift_rad_per_m * s,
+  // s the odometry path length from the robot's first pose (VIO drifts ~1-2% of distance).
+  double translation_floor_m = 0.5;
+  double translation_drift = 0.02;
+  double rotation_floor_rad = 0.02;
+  double rotation_drift_rad_per_m = 2e-4;
 
   bool IsValid(std::string* why) const;
 };

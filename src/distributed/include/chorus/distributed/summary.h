@@ -21,6 +21,9 @@ struct RoundSummary {
   size_t candidates = 0, inliers = 0;  // GNC-rejectable measurements in the round, inliers
   RoundStopReason stop_reason = RoundStopReason::kConverged;
   std::string message;
+  // The cluster's cost (0.5 sum w r^T Omega r, current weights) at the accepted estimate after
+  // each iteration, starting with the initial one.
+  std::vector<double> cost_history;
 
   // "round 3 (leader 0, 8 robots): converged, 42 its (12 GNC), cost 1.2e6 -> 812.4, ..."
   std::string BriefReport() const;
