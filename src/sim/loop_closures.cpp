@@ -32,6 +32,10 @@ bool LoopClosureOptions::IsValid(std::string* why) const {
   if (!intra_robot && !inter_robot) return fail("enable intra_robot, inter_robot or both");
   if (!positive(sigma_translation_m)) return fail("sigma_translation_m must be > 0");
   if (!positive(sigma_rotation_deg)) return fail("sigma_rotation_deg must be > 0");
+  if (!positive(information_sigma_translation_m))
+    return fail("information_sigma_translation_m must be > 0");
+  if (!positive(information_sigma_rotation_deg))
+    return fail("information_sigma_rotation_deg must be > 0");
   if (!(inlier_fraction > 0.0 && inlier_fraction <= 1.0))
     return fail("inlier_fraction must be in (0, 1]");
   if (!(aliasing_fraction >= 0.0 && aliasing_fraction <= 1.0))
@@ -128,7 +132,8 @@ Result<std::vector<SimLoopClosure>> GenerateLoopClosures(
   LoopClosureStats local;
   LoopClosureStats& st = stats ? *stats : local;
   st = LoopClosureStats();
-  const Matrix6d info = Information(o.sigma_translation_m, o.sigma_rotation_deg * kDeg);
+  const Matrix6d info =
+      Information(o.information_sigma_translation_m, o.information_sigma_rotation_deg * kDeg);
   std::vector<const KeyframeInfo*> all;
   for (const auto& r : robots)
     for (const auto& k : r) all.push_back(&k);

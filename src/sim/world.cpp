@@ -32,6 +32,33 @@ bool WorldOptions::IsValid(std::string* why) const {
   return true;
 }
 
+namespace {
+
+// Whether the network minus the segments flagged in `removed` is connected.
+bool ConnectedWithout(const StreetNetwork& w, const std::vector<char>& removed) {
+  if (w.nodes.empty()) return true;
+  std::vector<char> seen(w.nodes.size(), 0);
+  std::vector<int> stack{0};
+  seen[0] = 1;
+  size_t count = 1;
+  while (!stack.empty()) {
+    const int n = stack.back();
+    stack.pop_back();
+    for (int s : w.incident[n]) {
+      if (removed[s]) continue;
+      const int o = w.Other(s, n);
+      if (!seen[o]) {
+        seen[o] = 1;
+        ++count;
+        stack.push_back(o);
+      }
+    }
+  }
+  return count == w.nodes.size();
+}
+
+}  // namespace
+
 int StreetNetwork::Other(int segment, int node) const {
   const Segment& s = segments[segment];
   return s.a == node ? s.b : s.a;
@@ -44,24 +71,7 @@ double StreetNetwork::TotalLength() const {
 }
 
 bool StreetNetwork::IsConnected() const {
-  if (nodes.empty()) return true;
-  std::vector<char> seen(nodes.size(), 0);
-  std::vector<int> stack{0};
-  seen[0] = 1;
-  size_t count = 1;
-  while (!stack.empty()) {
-    const int n = stack.back();
-    stack.pop_back();
-    for (int s : incident[n]) {
-      const int o = Other(s, n);
-      if (!seen[o]) {
-        seen[o] = 1;
-        ++count;
-        stack.push_back(o);
-      }
-    }
-  }
-  return count == nodes.size();
+  return ConnectedWithout(*this, std::vector<char>(segments.size(), 0));
 }
 
 std::vector<int> StreetNetwork::ShortestPath(int from, int to) const {
@@ -103,28 +113,6 @@ void Index(StreetNetwork* w) {
     w->incident[w->segments[s].a].push_back(int(s));
     w->incident[w->segments[s].b].push_back(int(s));
   }
-}
-
-// Whether the network minus the segments flagged in `removed` is connected.
-bool ConnectedWithout(const StreetNetwork& w, const std::vector<char>& removed) {
-  std::vector<char> seen(w.nodes.size(), 0);
-  std::vector<int> stack{0};
-  seen[0] = 1;
-  size_t count = 1;
-  while (!stack.empty()) {
-    const int n = stack.back();
-    stack.pop_back();
-    for (int s : w.incident[n]) {
-      if (removed[s]) continue;
-      const int o = w.Other(s, n);
-      if (!seen[o]) {
-        seen[o] = 1;
-        ++count;
-        stack.push_back(o);
-      }
-    }
-  }
-  return count == w.nodes.size();
 }
 
 int AddSegment(StreetNetwork* w, int a, int b) {

@@ -38,6 +38,11 @@ struct LoopClosureOptions {
   // Measurement noise of inliers, per axis: translation (m) and rotation (deg), > 0.
   double sigma_translation_m = 0.02;
   double sigma_rotation_deg = 0.5;
+  // The uncertainty every loop closure reports (its information is diag(1/st^2 I3, 1/sr^2 I3)):
+  // like a real front-end it reports a fixed covariance, not the true error. Kimera-Multi uses
+  // tau = 100 (0.1 m) for translation. Metres and degrees, > 0.
+  double information_sigma_translation_m = 0.1;
+  double information_sigma_rotation_deg = 1.0;
   // Target fraction of inliers among all loop closures, in (0, 1]; 1 means no outliers.
   double inlier_fraction = 0.2;
   // Fraction of the outliers that come from perceptual aliasing (the rest are random), [0, 1].
@@ -60,7 +65,7 @@ struct KeyframeInfo {
 };
 
 struct SimLoopClosure {
-  Measurement measurement;       // noisy; information diag(1/st^2 I3, 1/sr^2 I3)
+  Measurement measurement;       // noisy, with the reported information
   LoopClosureKind kind = LoopClosureKind::kInlier;
   int group = -1;                // aliasing group index, -1 otherwise
   int64_t detection_t_ns = 0;    // when it could be detected: the later keyframe's time

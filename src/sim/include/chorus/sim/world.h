@@ -15,7 +15,7 @@
 namespace chorus::sim {
 
 struct WorldOptions {
-  // Extent of the upper level's grid along x and y, metres (> 0).
+  // Extent of the upper level's grid along x and y, metres (> 0; at most 60 blocks per side).
   double width_m = 320.0;
   double depth_m = 200.0;
   // Grid spacing (block size), metres (> 0, at most the extents).
