@@ -10,6 +10,15 @@ chorus_add_proto(chorus_comms FILES ${CMAKE_CURRENT_SOURCE_DIR}/proto/chorus/com
 
 chorus_add_test(test_comms
   SOURCES tests/memory_transport_test.cpp tests/enet_transport_test.cpp tests/units_test.cpp
-  DEPS chorus::comms
+          tests/multiprocess_test.cpp
+  DEPS chorus::comms nlohmann_json::nlohmann_json
   LABELS comms)
 target_include_directories(test_comms PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+
+# A short libFuzzer run of the receive path (builds fuzz/ with clang-14 in its own directory).
+find_program(CHORUS_CLANGXX_14 clang++-14)
+if(CHORUS_CLANGXX_14)
+  add_test(NAME comms_fuzz_smoke
+           COMMAND ${PROJECT_SOURCE_DIR}/fuzz/run --smoke --build-dir ${PROJECT_BINARY_DIR}/fuzz-build)
+  set_tests_properties(comms_fuzz_smoke PROPERTIES TIMEOUT 1200 LABELS "comms;fuzz")
+endif()

@@ -288,7 +288,22 @@ Status TransportCore::Poll(double max_wait_s) {
       peer_cb = peer_callback_;
     }
   }
-  for (const Delivery& d : deliveries) d.topic->callback(d.message);
+  for (const Delivery& d : deliveries) {
+    d.topic->callback(d.message);
+    if (d.epoch == 0) continue;
+    // Persist the high-water mark right after the callback, so a process killed between the
+    // two can only see this one message again.
+    std::lock_guard<std::mutex> lock(mu_);
+    if (!store_) continue;
+    wire::StateRecord r;
+    auto* rc = r.mutable_receive();
+    rc->set_origin(d.message.origin.value());
+    rc->set_topic_id(d.topic->id);
+    rc->set_stream_epoch(d.epoch);
+    rc->set_delivered_seq(d.seq);
+    rc->set_delivered_index(d.message.index);
+    CHORUS_RETURN_IF_ERROR(store_->Append(r));
+  }
   for (const PeerEvent& e : events) peer_cb(e);
   {
     std::lock_guard<std::mutex> lock(mu_);

@@ -123,6 +123,7 @@ class TransportCore final : public Transport {
   struct Delivery {
     const Topic* topic;
     Message message;
+    uint64_t epoch = 0, seq = 0;  // reliable: stream position right after this message
   };
 
   TransportCore(const TransportOptions& options, const Clock* clock);

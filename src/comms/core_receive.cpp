@@ -329,6 +329,10 @@ void TransportCore::AcceptChunk(const Topic& t, RobotId origin, InStream& s, wir
   m.payload = std::move(s.assembling);
   s.assembling = {};
   Deliver(t, std::move(m));
+  if (!deliveries_.empty() && deliveries_.back().epoch == 0 && t.callback) {
+    deliveries_.back().epoch = s.epoch;
+    deliveries_.back().seq = s.delivered_seq;
+  }
 }
 
 void TransportCore::ReceiveUnreliable(const Topic& t, RobotId origin, wire::Data& d, int64_t now) {
