@@ -1,0 +1,5 @@
+# Measurement driver of bench/pgo/run (plain executable, prints JSON; see pgo_bench.cpp).
+add_executable(pgo_bench pgo_bench.cpp)
+target_compile_options(pgo_bench PRIVATE ${CHORUS_WARNINGS})
+target_link_libraries(pgo_bench PRIVATE chorus::solver chorus::graph nlohmann_json::nlohmann_json)
+set_target_properties(pgo_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)

@@ -1,0 +1,12 @@
+# Centralized robust pose-graph optimization (Ceres, chordal initialization, GNC, averaging).
+chorus_add_library(solver
+  SOURCES robust_kernel.cpp between_residual.cpp gauge.cpp ceres_problem.cpp chordal.cpp
+          gnc_loop.cpp pose_graph_solver.cpp pose_averaging.cpp
+  DEPS chorus::graph chorus::geometry chorus::common Eigen3::Eigen
+  PRIVATE_DEPS Ceres::ceres)
+
+chorus_add_test(test_solver
+  SOURCES tests/jacobian_test.cpp tests/solver_test.cpp tests/gnc_test.cpp
+          tests/averaging_test.cpp
+  DEPS chorus::solver)
+target_include_directories(test_solver PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
