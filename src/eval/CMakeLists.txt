@@ -1,5 +1,6 @@
 chorus_add_library(eval
-  SOURCES team_trajectory.cpp association.cpp ate.cpp rpe.cpp loop_closures.cpp report.cpp
+  SOURCES team_trajectory.cpp association.cpp ate.cpp rpe.cpp loop_closures.cpp decisions.cpp
+          report.cpp
   DEPS chorus::graph chorus::geometry chorus::common nlohmann_json::nlohmann_json)
 
 chorus_add_test(test_eval

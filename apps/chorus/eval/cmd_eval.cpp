@@ -1,10 +1,10 @@
 // `chorus eval EST GT`: trajectory accuracy (ATE, RPE) and loop-closure inlier statistics.
 #include <fstream>
 #include <iostream>
-#include <set>
 
 #include <nlohmann/json.hpp>
 
+#include "chorus/eval/decisions.h"
 #include "chorus/eval/report.h"
 #include "chorus/eval/team_trajectory.h"
 #include "chorus/graph/io.h"
@@ -12,49 +12,6 @@
 
 namespace chorus::app {
 namespace {
-
-// The solver's decisions: every loop closure is accepted unless listed in the "outlier_edges"
-// array of `path`; each entry must name a loop closure of `graph` by index, from and to.
-Result<std::vector<bool>> ReadDecisions(const std::string& path, const PoseGraph& graph,
-                                        const eval::LoopClosureClassification& loops) {
-  std::ifstream in(path);
-  if (!in) return IoError("cannot open " + path);
-  const nlohmann::json j = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
-  if (j.is_discarded()) return ParseError(path + ": not valid JSON");
-  if (!j.is_object() || !j.contains("outlier_edges") || !j["outlier_edges"].is_array())
-    return ParseError(path + ": no \"outlier_edges\" array");
-  std::set<size_t> rejected;
-  const auto& edges = j["outlier_edges"];
-  for (size_t k = 0; k < edges.size(); ++k) {
-    const auto& e = edges[k];
-    const std::string where = path + ": outlier_edges[" + std::to_string(k) + "]";
-    auto id = [&](const char* key, GlobalPoseId* out) {
-      if (!e.contains(key) || !e[key].is_array() || e[key].size() != 2 ||
-          !e[key][0].is_number_unsigned() || !e[key][1].is_number_unsigned())
-        return false;
-      *out = GlobalPoseId(e[key][0].get<uint32_t>(), e[key][1].get<uint64_t>());
-      return true;
-    };
-    GlobalPoseId from, to;
-    if (!e.is_object() || !e.contains("index") || !e["index"].is_number_unsigned() ||
-        !id("from", &from) || !id("to", &to))
-      return ParseError(where + ": expected {\"index\": n, \"from\": [r, p], \"to\": [r, p]}");
-    const size_t index = e["index"].get<size_t>();
-    if (index >= graph.measurements.size())
-      return InvalidArgument(where + ": index " + std::to_string(index) + " but the graph has " +
-                             std::to_string(graph.measurements.size()) + " edges");
-    const Measurement& m = graph.measurements[index];
-    if (m.from != from || m.to != to)
-      return InvalidArgument(where + ": edge " + std::to_string(index) + " is " +
-                             m.from.ToString() + " -> " + m.to.ToString() + " in the graph, not " +
-                             from.ToString() + " -> " + to.ToString());
-    rejected.insert(index);
-  }
-  std::vector<bool> accepted;
-  for (const eval::LoopClosureVerdict& v : loops.verdicts)
-    accepted.push_back(!rejected.count(v.measurement_index));
-  return accepted;
-}
 
 std::function<int()> Setup(CLI::App& sub) {
   struct Args {
@@ -149,9 +106,10 @@ std::function<int()> Setup(CLI::App& sub) {
       std::cout << "\n" << eval::FormatLoopClosureTable(*loops);
       j["loop_closures"] = eval::ToJson(*loops, a->per_pose);
       if (!a->rejected.empty()) {
-        auto accepted = ReadDecisions(a->rejected, *graph, *loops);
-        if (!accepted.ok()) return Fail("eval", accepted.status().ToString());
-        auto score = eval::ScoreInlierDecisions(*loops, *accepted);
+        auto rejected = eval::ReadRejectedEdges(a->rejected, *graph);
+        if (!rejected.ok()) return Fail("eval", rejected.status().ToString());
+        auto score =
+            eval::ScoreInlierDecisions(*loops, eval::AcceptedUnlessRejected(*loops, *rejected));
         if (!score.ok()) return Fail("eval", score.status().ToString());
         std::cout << "\n" << eval::FormatInlierDecisionTable(*score);
         j["inlier_decisions"] = eval::ToJson(*score);

@@ -14,7 +14,7 @@ namespace {
 std::function<int()> Setup(CLI::App& sub) {
   struct Args {
     std::string preset = "tunnels", out, json, starts, initial = "own-frame";
-    int robots = 0;
+    int robots = -1;
     uint64_t seed = 1;
     double path_length_m = -1.0, duration_s = -1.0, inlier_fraction = -1.0;
     double position_rate_hz = 1.0;
@@ -44,7 +44,7 @@ std::function<int()> Setup(CLI::App& sub) {
       return Fail("simulate", "unknown preset '" + a->preset + "' (tunnels, hybrid, outdoor)");
     sim::SimulatorOptions o = sim::SimulatorOptions::FromPreset(preset);
     o.seed = a->seed;
-    if (a->robots != 0) o.num_robots = a->robots;
+    if (a->robots != -1) o.num_robots = a->robots;
     if (a->path_length_m >= 0.0) o.path_length_m = a->path_length_m;
     if (a->duration_s >= 0.0) o.duration_s = a->duration_s;
     // --duration alone means "drive for this long": drop the preset's path length.

@@ -2,6 +2,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <sstream>
+
+#include "chorus/eval/decisions.h"
 #include "chorus/eval/loop_closures.h"
 #include "chorus/eval/report.h"
 
@@ -119,6 +122,48 @@ TEST(LoopClosures, PrecisionAndRecall) {
   EXPECT_FALSE(ScoreInlierDecisions(*truth, solved).ok());
   solved.measurements.pop_back();
   EXPECT_FALSE(ScoreInlierDecisions(*truth, solved).ok());
+}
+
+TEST(LoopClosures, RejectedEdgesFromASolverSummary) {
+  const TeamTrajectory gt = GroundTruth();
+  PoseGraph g;
+  Measurement odo = Loop(gt, {0, 0}, {0, 1}, Pose3());
+  odo.known_inlier = true;
+  g.measurements.push_back(odo);
+  g.measurements.push_back(Loop(gt, {0, 0}, {0, 4}, Pose3()));            // 1: inlier
+  g.measurements.push_back(Loop(gt, {0, 2}, {1, 5}, Offset(2.0, 40.0)));  // 2: outlier
+  g.measurements.push_back(Loop(gt, {1, 0}, {1, 4}, Pose3()));            // 3: inlier
+  auto truth = ClassifyLoopClosures(g, gt);
+  ASSERT_TRUE(truth.ok());
+  auto parse = [&](const std::string& text) {
+    std::istringstream in(text);
+    return ParseRejectedEdges(in, "solve.json", g);
+  };
+  auto rejected = parse(R"({"outlier_edges": [{"index": 2, "from": [0, 2], "to": [1, 5]},
+                                              {"index": 3, "from": [1, 0], "to": [1, 4]}]})");
+  ASSERT_TRUE(rejected.ok()) << rejected.status().ToString();
+  auto score = ScoreInlierDecisions(*truth, AcceptedUnlessRejected(*truth, *rejected));
+  ASSERT_TRUE(score.ok());
+  EXPECT_EQ(score->true_positives, 1u);
+  EXPECT_EQ(score->true_negatives, 1u);
+  EXPECT_EQ(score->false_negatives, 1u);
+  EXPECT_DOUBLE_EQ(score->precision, 1.0);
+  EXPECT_DOUBLE_EQ(score->recall, 0.5);
+  // Hostile or mismatched input is an error naming the entry, never a wrong score.
+  for (const char* bad : {"", "{", "[]", R"({"outlier_edges": 3})",
+                          R"({"outlier_edges": [{"index": -1, "from": [0, 2], "to": [1, 5]}]})",
+                          R"({"outlier_edges": [{"index": 2, "from": [0], "to": [1, 5]}]})",
+                          R"({"outlier_edges": [{"index": 2, "from": [0, 2], "to": "x"}]})",
+                          R"({"outlier_edges": [{"index": 9, "from": [0, 2], "to": [1, 5]}]})",
+                          R"({"outlier_edges": [{"index": 2, "from": [0, 3], "to": [1, 5]}]})",
+                          R"({"outlier_edges": [{"index": 2, "from": [0, 2], "to": [1, 5]},
+                                                {"index": 2, "from": [0, 2], "to": [1, 5]}]})",
+                          R"({"outlier_edges": [{"index": 2, "from": [1e30, 2], "to": [1, 5]}]})"}) {
+    auto r = parse(bad);
+    ASSERT_FALSE(r.ok()) << bad;
+    EXPECT_NE(r.status().message().find("solve.json"), std::string::npos) << r.status().message();
+  }
+  EXPECT_FALSE(ReadRejectedEdges("/nonexistent/solve.json", g).ok());
 }
 
 }  // namespace
