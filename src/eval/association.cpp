@@ -61,6 +61,14 @@ size_t Association::NumUnmatched() const {
   return n;
 }
 
+bool HasIdTimestamps(const TeamTrajectory& team) {
+  if (!team.has_timestamps || team.NumPoses() == 0) return false;
+  for (const auto& [robot, samples] : team.robots)
+    for (const TrajectorySample& s : samples)
+      if (s.t_ns != static_cast<int64_t>(s.id.value()) * 1'000'000'000LL) return false;
+  return true;
+}
+
 Pose3 Interpolate(const Pose3& a, const Pose3& b, double alpha) {
   return Pose3(a.q.slerp(alpha, b.q), (1.0 - alpha) * a.t + alpha * b.t);
 }
@@ -138,9 +146,13 @@ Result<Association> Associate(const TeamTrajectory& estimate, const TeamTrajecto
   if (!options.IsValid(&why)) return InvalidArgument("association options: " + why);
   Association out;
   out.type = options.type;
-  if (out.type == AssociationType::kAuto)
-    out.type = estimate.has_timestamps && reference.has_timestamps ? AssociationType::kTime
-                                                                   : AssociationType::kId;
+  if (out.type == AssociationType::kAuto) {
+    const bool est_real = estimate.has_timestamps && !HasIdTimestamps(estimate);
+    const bool ref_real = reference.has_timestamps && !HasIdTimestamps(reference);
+    out.type = estimate.has_timestamps && reference.has_timestamps && est_real == ref_real
+                   ? AssociationType::kTime
+                   : AssociationType::kId;
+  }
   if (out.type == AssociationType::kTime) {
     if (!estimate.has_timestamps)
       return InvalidArgument(estimate.source +

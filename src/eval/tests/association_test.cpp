@@ -32,9 +32,26 @@ TEST(Association, ByIdCountsUnmatched) {
   EXPECT_EQ(a->NumUnmatched(), 3u);
 }
 
+TEST(Association, AutoUsesIdsWhenTimestampsAreIds) {
+  // A solved graph written as TUM has t = id seconds; the reference has real times 2 s apart.
+  TeamTrajectory est = Line(RobotId(0), 10, 0, kSec);
+  TeamTrajectory ref = Line(RobotId(0), 10, 0, 2 * kSec);
+  EXPECT_TRUE(HasIdTimestamps(est));
+  EXPECT_FALSE(HasIdTimestamps(ref));
+  auto a = Associate(est, ref);
+  ASSERT_TRUE(a.ok());
+  EXPECT_EQ(a->type, AssociationType::kId);
+  EXPECT_EQ(a->NumPairs(), 10u);
+  EXPECT_EQ(a->robots[0].pairs[4].T_world_ref.t.x(), 4.0);  // pose 4 with pose 4, not with t = 4 s
+  // Both with real timestamps: by time.
+  auto b = Associate(Line(RobotId(0), 10, kSec / 2, kSec), Line(RobotId(0), 10, kSec / 2, kSec));
+  ASSERT_TRUE(b.ok());
+  EXPECT_EQ(b->type, AssociationType::kTime);
+}
+
 TEST(Association, ByTimeNearestWithinTolerance) {
-  TeamTrajectory ref = Line(RobotId(0), 10, 0, kSec);
-  TeamTrajectory est = Line(RobotId(0), 10, 10'000'000, kSec);  // 10 ms late
+  TeamTrajectory ref = Line(RobotId(0), 10, 100 * kSec, kSec);
+  TeamTrajectory est = Line(RobotId(0), 10, 100 * kSec + 10'000'000, kSec);  // 10 ms late
   AssociationOptions o;
   o.time_tolerance_s = 0.02;
   auto a = Associate(est, ref, o);

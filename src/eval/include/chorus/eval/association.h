@@ -18,7 +18,10 @@
 namespace chorus::eval {
 
 enum class AssociationType {
-  kAuto,  // by time when both sides have timestamps, else by id
+  // By time when both sides have real timestamps, else by id. A side whose every timestamp is
+  // its pose id in seconds (how chorus/graph/trajectory.h writes poses without timestamps, e.g.
+  // a solved g2o graph written as TUM) counts as having none.
+  kAuto,
   kTime,
   kId,
 };
@@ -74,6 +77,10 @@ struct Association {
 
 Result<Association> Associate(const TeamTrajectory& estimate, const TeamTrajectory& reference,
                               const AssociationOptions& options = {});
+
+// True when every sample's timestamp equals its id in seconds (TrajectoryOf's stand-in for
+// missing timestamps).
+bool HasIdTimestamps(const TeamTrajectory& team);
 
 // Linear/slerp interpolation between two poses, alpha in [0, 1].
 Pose3 Interpolate(const Pose3& a, const Pose3& b, double alpha);
