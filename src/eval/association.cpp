@@ -7,33 +7,45 @@ namespace chorus::eval {
 
 const char* ToString(AssociationType type) {
   switch (type) {
-    case AssociationType::kAuto: return "auto";
-    case AssociationType::kTime: return "time";
-    case AssociationType::kId: return "id";
+    case AssociationType::kAuto:
+      return "auto";
+    case AssociationType::kTime:
+      return "time";
+    case AssociationType::kId:
+      return "id";
   }
   return "unknown";
 }
 
 bool FromString(const std::string& name, AssociationType* type) {
-  if (name == "auto") *type = AssociationType::kAuto;
-  else if (name == "time") *type = AssociationType::kTime;
-  else if (name == "id") *type = AssociationType::kId;
-  else return false;
+  if (name == "auto")
+    *type = AssociationType::kAuto;
+  else if (name == "time")
+    *type = AssociationType::kTime;
+  else if (name == "id")
+    *type = AssociationType::kId;
+  else
+    return false;
   return true;
 }
 
 const char* ToString(TimeMatching matching) {
   switch (matching) {
-    case TimeMatching::kNearest: return "nearest";
-    case TimeMatching::kInterpolate: return "interpolate";
+    case TimeMatching::kNearest:
+      return "nearest";
+    case TimeMatching::kInterpolate:
+      return "interpolate";
   }
   return "unknown";
 }
 
 bool FromString(const std::string& name, TimeMatching* matching) {
-  if (name == "nearest") *matching = TimeMatching::kNearest;
-  else if (name == "interpolate") *matching = TimeMatching::kInterpolate;
-  else return false;
+  if (name == "nearest")
+    *matching = TimeMatching::kNearest;
+  else if (name == "interpolate")
+    *matching = TimeMatching::kInterpolate;
+  else
+    return false;
   return true;
 }
 
@@ -115,9 +127,8 @@ void AssociateByTime(const std::vector<TrajectorySample>& est,
     if (options.time_matching == TimeMatching::kInterpolate && before && after &&
         double(after->t_ns - before->t_ns) <= gap_ns) {
       const double alpha = double(e.t_ns - before->t_ns) / double(after->t_ns - before->t_ns);
-      out->pairs.push_back(
-          {e.id, e.t_ns, e.T_world_body, Interpolate(before->T_world_body, after->T_world_body,
-                                                     alpha)});
+      out->pairs.push_back({e.id, e.t_ns, e.T_world_body,
+                            Interpolate(before->T_world_body, after->T_world_body, alpha)});
       continue;
     }
     const TrajectorySample* nearest = nullptr;
@@ -173,8 +184,10 @@ Result<Association> Associate(const TeamTrajectory& estimate, const TeamTrajecto
     RobotAssociation ra;
     ra.robot = robot;
     ra.num_est = est.size();
-    if (out.type == AssociationType::kId) AssociateById(est, ref->second, &ra);
-    else AssociateByTime(est, ref->second, options, &ra);
+    if (out.type == AssociationType::kId)
+      AssociateById(est, ref->second, &ra);
+    else
+      AssociateByTime(est, ref->second, options, &ra);
     out.robots.push_back(std::move(ra));
   }
   if (out.NumPairs() < options.min_pairs) {

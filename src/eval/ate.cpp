@@ -51,8 +51,7 @@ double PositionError(const PosePair& p, const Alignment& a) {
 
 double RotationErrorDeg(const PosePair& p, const Alignment& a) {
   const Eigen::Quaterniond q_ref_est = a.T_ref_est.q * p.T_world_est.q;
-  return RotationAngle((p.T_world_ref.q.conjugate() * q_ref_est).toRotationMatrix()) * 180.0 /
-         M_PI;
+  return RotationAngle((p.T_world_ref.q.conjugate() * q_ref_est).toRotationMatrix()) * 180.0 / M_PI;
 }
 
 }  // namespace

@@ -1,7 +1,6 @@
 #include "chorus/eval/decisions.h"
 
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 namespace chorus::eval {

@@ -66,8 +66,10 @@ Result<InlierDecisionScore> ScoreInlierDecisions(const LoopClosureClassification
   InlierDecisionScore s;
   for (size_t k = 0; k < accepted.size(); ++k) {
     const bool in = truth.verdicts[k].inlier;
-    if (accepted[k]) (in ? s.true_positives : s.false_positives)++;
-    else (in ? s.false_negatives : s.true_negatives)++;
+    if (accepted[k])
+      (in ? s.true_positives : s.false_positives)++;
+    else
+      (in ? s.false_negatives : s.true_negatives)++;
   }
   if (s.true_positives + s.false_positives > 0)
     s.precision = double(s.true_positives) / double(s.true_positives + s.false_positives);
@@ -77,8 +79,7 @@ Result<InlierDecisionScore> ScoreInlierDecisions(const LoopClosureClassification
 }
 
 Result<InlierDecisionScore> ScoreInlierDecisions(const LoopClosureClassification& truth,
-                                                 const PoseGraph& solved,
-                                                 double weight_threshold) {
+                                                 const PoseGraph& solved, double weight_threshold) {
   if (!std::isfinite(weight_threshold))
     return InvalidArgument("inlier decisions: weight threshold is not finite");
   std::vector<bool> accepted;
@@ -86,13 +87,13 @@ Result<InlierDecisionScore> ScoreInlierDecisions(const LoopClosureClassification
   for (const LoopClosureVerdict& v : truth.verdicts) {
     if (v.measurement_index >= solved.measurements.size())
       return InvalidArgument("solved graph has " + std::to_string(solved.measurements.size()) +
-                             " measurements; loop closure " +
-                             std::to_string(v.measurement_index) + " is missing");
+                             " measurements; loop closure " + std::to_string(v.measurement_index) +
+                             " is missing");
     const Measurement& m = solved.measurements[v.measurement_index];
     if (m.from != v.from || m.to != v.to)
       return InvalidArgument("solved graph measurement " + std::to_string(v.measurement_index) +
-                             " is " + m.from.ToString() + " -> " + m.to.ToString() +
-                             ", expected " + v.from.ToString() + " -> " + v.to.ToString());
+                             " is " + m.from.ToString() + " -> " + m.to.ToString() + ", expected " +
+                             v.from.ToString() + " -> " + v.to.ToString());
     if (!std::isfinite(m.weight))
       return InvalidArgument("solved graph measurement " + std::to_string(v.measurement_index) +
                              " has a non-finite weight");

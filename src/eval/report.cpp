@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cstdio>
-
 #include <nlohmann/json.hpp>
 
 namespace chorus::eval {
@@ -11,8 +10,8 @@ using nlohmann::json;
 
 json ToJson(const ErrorStats& s, const std::string& unit) {
   const std::string u = "_" + unit;
-  return json{{"count", s.count},         {"rmse" + u, s.rmse}, {"mean" + u, s.mean},
-              {"median" + u, s.median},   {"std" + u, s.std_dev}, {"min" + u, s.min},
+  return json{{"count", s.count},       {"rmse" + u, s.rmse},   {"mean" + u, s.mean},
+              {"median" + u, s.median}, {"std" + u, s.std_dev}, {"min" + u, s.min},
               {"max" + u, s.max}};
 }
 
@@ -98,9 +97,12 @@ json ToJson(const LoopClosureClassification& loops, bool include_verdicts) {
 }
 
 json ToJson(const InlierDecisionScore& s) {
-  return json{{"true_positives", s.true_positives},   {"false_positives", s.false_positives},
-              {"false_negatives", s.false_negatives}, {"true_negatives", s.true_negatives},
-              {"precision", s.precision},             {"recall", s.recall}};
+  return json{{"true_positives", s.true_positives},
+              {"false_positives", s.false_positives},
+              {"false_negatives", s.false_negatives},
+              {"true_negatives", s.true_negatives},
+              {"precision", s.precision},
+              {"recall", s.recall}};
 }
 
 json ToJson(const std::vector<AteOverTimePoint>& series) {
@@ -133,8 +135,10 @@ std::string FormatTable(const std::vector<std::string>& header,
       const std::string cell = c < cells.size() ? cells[c] : "";
       if (c > 0) s += "  ";
       // First column left-aligned (names), the others right-aligned (numbers).
-      if (c == 0) s += cell + std::string(width[c] - cell.size(), ' ');
-      else s += std::string(width[c] - cell.size(), ' ') + cell;
+      if (c == 0)
+        s += cell + std::string(width[c] - cell.size(), ' ');
+      else
+        s += std::string(width[c] - cell.size(), ' ') + cell;
     }
     while (!s.empty() && s.back() == ' ') s.pop_back();
     return s + "\n";
@@ -163,8 +167,8 @@ std::string FormatAteTable(const AteResult& ate) {
   if (ate.alignment == AlignmentType::kSim3)
     title += ", team scale " + FormatFixed(ate.team_alignment.scale, 4);
   title += ")\n";
-  return title + FormatTable({"", "poses", "rmse_m", "mean_m", "median_m", "max_m",
-                              "rot_rmse_deg", "self_aligned_rmse_m"},
+  return title + FormatTable({"", "poses", "rmse_m", "mean_m", "median_m", "max_m", "rot_rmse_deg",
+                              "self_aligned_rmse_m"},
                              rows);
 }
 
@@ -173,9 +177,13 @@ std::string FormatRpeTable(const RpeResult& rpe) {
   std::vector<std::vector<std::string>> rows;
   auto row = [&](const std::string& name, const ErrorStats& t, const ErrorStats& r,
                  const ErrorStats& pct) {
-    std::vector<std::string> cells{name, std::to_string(t.count), FormatFixed(t.rmse, 3),
-                                   FormatFixed(t.median, 3), FormatFixed(t.max, 3),
-                                   FormatFixed(r.rmse, 3), FormatFixed(r.max, 3)};
+    std::vector<std::string> cells{name,
+                                   std::to_string(t.count),
+                                   FormatFixed(t.rmse, 3),
+                                   FormatFixed(t.median, 3),
+                                   FormatFixed(t.max, 3),
+                                   FormatFixed(r.rmse, 3),
+                                   FormatFixed(r.max, 3)};
     if (dist) cells.push_back(FormatFixed(pct.mean, 2));
     rows.push_back(std::move(cells));
   };
@@ -183,8 +191,8 @@ std::string FormatRpeTable(const RpeResult& rpe) {
     row("robot " + std::to_string(r.robot.value()), r.translation_m, r.rotation_deg,
         r.translation_pct);
   row("team", rpe.translation_m, rpe.rotation_deg, rpe.translation_pct);
-  std::vector<std::string> header{"", "pairs", "t_rmse_m", "t_median_m", "t_max_m",
-                                  "r_rmse_deg", "r_max_deg"};
+  std::vector<std::string> header{"",        "pairs",      "t_rmse_m", "t_median_m",
+                                  "t_max_m", "r_rmse_deg", "r_max_deg"};
   if (dist) header.push_back("t_mean_pct");
   const std::string title =
       dist ? "RPE over " + FormatFixed(rpe.distance_m, 1) + " m of reference path\n"
@@ -197,25 +205,25 @@ std::string FormatLoopClosureTable(const LoopClosureClassification& loops) {
   const size_t intra_in = loops.num_inliers - loops.num_inter_robot_inliers;
   auto pct = [](size_t a, size_t b) { return b ? FormatFixed(100.0 * a / b, 1) : "-"; };
   return "Loop closures against ground truth\n" +
-         FormatTable({"", "loops", "inliers", "outliers", "inliers_pct"},
-                     {{"intra-robot", std::to_string(intra), std::to_string(intra_in),
-                       std::to_string(intra - intra_in), pct(intra_in, intra)},
-                      {"inter-robot", std::to_string(loops.num_inter_robot),
-                       std::to_string(loops.num_inter_robot_inliers),
-                       std::to_string(loops.num_inter_robot - loops.num_inter_robot_inliers),
-                       pct(loops.num_inter_robot_inliers, loops.num_inter_robot)},
-                      {"all", std::to_string(loops.verdicts.size()),
-                       std::to_string(loops.num_inliers), std::to_string(loops.num_outliers),
-                       pct(loops.num_inliers, loops.verdicts.size())}});
+         FormatTable(
+             {"", "loops", "inliers", "outliers", "inliers_pct"},
+             {{"intra-robot", std::to_string(intra), std::to_string(intra_in),
+               std::to_string(intra - intra_in), pct(intra_in, intra)},
+              {"inter-robot", std::to_string(loops.num_inter_robot),
+               std::to_string(loops.num_inter_robot_inliers),
+               std::to_string(loops.num_inter_robot - loops.num_inter_robot_inliers),
+               pct(loops.num_inter_robot_inliers, loops.num_inter_robot)},
+              {"all", std::to_string(loops.verdicts.size()), std::to_string(loops.num_inliers),
+               std::to_string(loops.num_outliers), pct(loops.num_inliers, loops.verdicts.size())}});
 }
 
 std::string FormatInlierDecisionTable(const InlierDecisionScore& s) {
   return "Inlier decisions against ground truth\n" +
-         FormatTable({"", "tp", "fp", "fn", "tn", "precision", "recall"},
-                     {{"loop closures", std::to_string(s.true_positives),
-                       std::to_string(s.false_positives), std::to_string(s.false_negatives),
-                       std::to_string(s.true_negatives), FormatFixed(s.precision, 4),
-                       FormatFixed(s.recall, 4)}});
+         FormatTable(
+             {"", "tp", "fp", "fn", "tn", "precision", "recall"},
+             {{"loop closures", std::to_string(s.true_positives), std::to_string(s.false_positives),
+               std::to_string(s.false_negatives), std::to_string(s.true_negatives),
+               FormatFixed(s.precision, 4), FormatFixed(s.recall, 4)}});
 }
 
 }  // namespace chorus::eval

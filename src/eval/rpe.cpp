@@ -6,8 +6,10 @@ namespace chorus::eval {
 
 const char* ToString(RpeMode mode) {
   switch (mode) {
-    case RpeMode::kIndexDelta: return "index_delta";
-    case RpeMode::kDistance: return "distance";
+    case RpeMode::kIndexDelta:
+      return "index_delta";
+    case RpeMode::kDistance:
+      return "distance";
   }
   return "unknown";
 }
@@ -67,7 +69,8 @@ RpeResult ComputeRpe(const Association& association, const RpeOptions& options) 
       const Pose3 e = d_ref.Inverse() * d_est;
       et.push_back(e.t.norm());
       er.push_back(RotationAngle(e.R()) * 180.0 / M_PI);
-      if (options.mode == RpeMode::kDistance) epct.push_back(100.0 * e.t.norm() / (path[j] - path[i]));
+      if (options.mode == RpeMode::kDistance)
+        epct.push_back(100.0 * e.t.norm() / (path[j] - path[i]));
     }
     all_t.insert(all_t.end(), et.begin(), et.end());
     all_r.insert(all_r.end(), er.begin(), er.end());

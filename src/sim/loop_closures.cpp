@@ -9,9 +9,12 @@ namespace chorus::sim {
 
 const char* ToString(LoopClosureKind kind) {
   switch (kind) {
-    case LoopClosureKind::kInlier: return "inlier";
-    case LoopClosureKind::kRandomOutlier: return "random_outlier";
-    case LoopClosureKind::kAliasingOutlier: return "aliasing_outlier";
+    case LoopClosureKind::kInlier:
+      return "inlier";
+    case LoopClosureKind::kRandomOutlier:
+      return "random_outlier";
+    case LoopClosureKind::kAliasingOutlier:
+      return "aliasing_outlier";
   }
   return "unknown";
 }
@@ -158,8 +161,7 @@ Result<std::vector<SimLoopClosure>> GenerateLoopClosures(
           for (const KeyframeInfo* b : it->second) {
             if (!(a->id < b->id) || !Allowed(o, *a, *b)) continue;
             if ((a->T_global_body.t - b->T_global_body.t).norm() >= o.radius_m) continue;
-            if (RotationDistance(a->T_global_body, b->T_global_body) >=
-                o.heading_window_deg * kDeg)
+            if (RotationDistance(a->T_global_body, b->T_global_body) >= o.heading_window_deg * kDeg)
               continue;
             ++st.candidate_pairs;
             if (unit(rng) >= o.detection_probability) continue;
@@ -234,15 +236,17 @@ Result<std::vector<SimLoopClosure>> GenerateLoopClosures(
     ++st.random_outliers;
   }
   if (st.aliasing_outliers + st.random_outliers < wanted) {
-    st.message = "generated " + std::to_string(st.aliasing_outliers + st.random_outliers) +
-                 " of " + std::to_string(wanted) +
-                 " requested outliers (too few far-apart keyframe pairs)";
+    st.message = "generated " + std::to_string(st.aliasing_outliers + st.random_outliers) + " of " +
+                 std::to_string(wanted) + " requested outliers (too few far-apart keyframe pairs)";
   }
-  std::stable_sort(loops.begin(), loops.end(), [](const SimLoopClosure& x, const SimLoopClosure& y) {
-    if (x.detection_t_ns != y.detection_t_ns) return x.detection_t_ns < y.detection_t_ns;
-    if (x.measurement.from != y.measurement.from) return x.measurement.from < y.measurement.from;
-    return x.measurement.to < y.measurement.to;
-  });
+  std::stable_sort(loops.begin(), loops.end(),
+                   [](const SimLoopClosure& x, const SimLoopClosure& y) {
+                     if (x.detection_t_ns != y.detection_t_ns)
+                       return x.detection_t_ns < y.detection_t_ns;
+                     if (x.measurement.from != y.measurement.from)
+                       return x.measurement.from < y.measurement.from;
+                     return x.measurement.to < y.measurement.to;
+                   });
   return loops;
 }
 

@@ -4,7 +4,6 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
-
 #include <nlohmann/json.hpp>
 
 #include "chorus/eval/report.h"
@@ -32,7 +31,8 @@ Status WriteTrajectories(const Mission& mission, const fs::path& dir, bool odome
   for (const SimRobot& r : mission.robots) {
     const Trajectory& t = odometry ? r.odometry : r.ground_truth;
     auto& samples = team.robots[r.robot];
-    for (size_t k = 0; k < t.size(); ++k) samples.push_back({PoseId(k), t[k].t_ns, t[k].T_world_body});
+    for (size_t k = 0; k < t.size(); ++k)
+      samples.push_back({PoseId(k), t[k].t_ns, t[k].T_world_body});
   }
   return eval::WriteTeamTrajectory(team, dir.string());
 }
@@ -73,10 +73,10 @@ Status WriteMission(const Mission& mission, const std::string& dir_name,
            "detection_t_s\n";
     for (const SimLoopClosure& l : mission.loop_closures) {
       const Measurement& m = l.measurement;
-      out << l.measurement_index << ',' << m.from.robot.value() << ',' << m.from.pose.value()
-          << ',' << m.to.robot.value() << ',' << m.to.pose.value() << ',' << ToString(l.kind)
-          << ',' << (l.IsOutlier() ? 1 : 0) << ',' << l.group << ','
-          << FormatNsAsSeconds(l.detection_t_ns) << '\n';
+      out << l.measurement_index << ',' << m.from.robot.value() << ',' << m.from.pose.value() << ','
+          << m.to.robot.value() << ',' << m.to.pose.value() << ',' << ToString(l.kind) << ','
+          << (l.IsOutlier() ? 1 : 0) << ',' << l.group << ',' << FormatNsAsSeconds(l.detection_t_ns)
+          << '\n';
     }
   }));
   CHORUS_RETURN_IF_ERROR(WriteText(dir / "positions.csv", [&](std::ostream& out) {
@@ -89,12 +89,13 @@ Status WriteMission(const Mission& mission, const std::string& dir_name,
     json nodes = json::array(), segments = json::array();
     for (size_t n = 0; n < mission.world.nodes.size(); ++n) {
       const Eigen::Vector3d p = mission.T_global_world * mission.world.nodes[n];
-      nodes.push_back({{"x_m", p.x()}, {"y_m", p.y()}, {"z_m", p.z()},
-                       {"level", mission.world.node_level[n]}});
+      nodes.push_back(
+          {{"x_m", p.x()}, {"y_m", p.y()}, {"z_m", p.z()}, {"level", mission.world.node_level[n]}});
     }
     for (const Segment& s : mission.world.segments)
       segments.push_back({{"a", s.a}, {"b", s.b}, {"length_m", s.length_m}});
-    out << json{{"frame", "global (robot 0's first pose)"}, {"nodes", nodes},
+    out << json{{"frame", "global (robot 0's first pose)"},
+                {"nodes", nodes},
                 {"segments", segments}}
                .dump(1)
         << '\n';
@@ -146,23 +147,23 @@ std::string FormatSummaryTable(const SimSummary& s) {
   rows.push_back({"team", std::to_string(s.poses), FormatFixed(s.total_path_length_m, 1),
                   FormatFixed(s.mission_duration_s, 1), "-", "-",
                   s.robots.empty() ? "-" : FormatFixed(drift_sum / s.robots.size(), 2)});
-  std::string out = eval::FormatTable({"", "poses", "path_m", "duration_s", "stop",
-                                       "odom_final_err_m", "odom_drift_pct"},
-                                      rows);
+  std::string out = eval::FormatTable(
+      {"", "poses", "path_m", "duration_s", "stop", "odom_final_err_m", "odom_drift_pct"}, rows);
   auto pct = [](size_t a, size_t b) { return b ? FormatFixed(100.0 * a / b, 1) : "-"; };
-  out += "\n" + eval::FormatTable(
-                    {"loop closures", "count", "pct"},
-                    {{"inliers", std::to_string(s.inliers), pct(s.inliers, s.loop_closures)},
-                     {"random outliers", std::to_string(s.random_outliers),
-                      pct(s.random_outliers, s.loop_closures)},
-                     {"aliasing outliers", std::to_string(s.aliasing_outliers) + " (" +
-                                               std::to_string(s.aliasing_groups) + " groups)",
-                      pct(s.aliasing_outliers, s.loop_closures)},
-                     {"intra-robot", std::to_string(s.intra_robot_loop_closures),
-                      pct(s.intra_robot_loop_closures, s.loop_closures)},
-                     {"inter-robot", std::to_string(s.inter_robot_loop_closures),
-                      pct(s.inter_robot_loop_closures, s.loop_closures)},
-                     {"all", std::to_string(s.loop_closures), "100.0"}});
+  out += "\n" +
+         eval::FormatTable({"loop closures", "count", "pct"},
+                           {{"inliers", std::to_string(s.inliers), pct(s.inliers, s.loop_closures)},
+                            {"random outliers", std::to_string(s.random_outliers),
+                             pct(s.random_outliers, s.loop_closures)},
+                            {"aliasing outliers",
+                             std::to_string(s.aliasing_outliers) + " (" +
+                                 std::to_string(s.aliasing_groups) + " groups)",
+                             pct(s.aliasing_outliers, s.loop_closures)},
+                            {"intra-robot", std::to_string(s.intra_robot_loop_closures),
+                             pct(s.intra_robot_loop_closures, s.loop_closures)},
+                            {"inter-robot", std::to_string(s.inter_robot_loop_closures),
+                             pct(s.inter_robot_loop_closures, s.loop_closures)},
+                            {"all", std::to_string(s.loop_closures), "100.0"}});
   return out;
 }
 

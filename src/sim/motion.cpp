@@ -15,7 +15,8 @@ bool MotionOptions::IsValid(std::string* why) const {
   };
   auto positive = [](double v) { return v > 0.0 && std::isfinite(v); };
   if (!positive(speed_mps) || speed_mps > 20.0) return fail("speed_mps must be in (0, 20]");
-  if (!(speed_spread >= 0.0 && speed_spread <= 0.5)) return fail("speed_spread must be in [0, 0.5]");
+  if (!(speed_spread >= 0.0 && speed_spread <= 0.5))
+    return fail("speed_spread must be in [0, 0.5]");
   if (!positive(turn_radius_m)) return fail("turn_radius_m must be > 0");
   if (!positive(max_yaw_rate_rad_s)) return fail("max_yaw_rate_rad_s must be > 0");
   if (!positive(in_place_turn_rate_rad_s)) return fail("in_place_turn_rate_rad_s must be > 0");

@@ -20,7 +20,8 @@ bool OdometryNoiseOptions::IsValid(std::string* why) const {
     return fail("roll_pitch_noise_rad_per_sqrt_m must be >= 0");
   if (!(min_rotation_sigma_rad > 0.0) || !std::isfinite(min_rotation_sigma_rad))
     return fail("min_rotation_sigma_rad must be > 0");
-  if (!nonneg(scale_bias_std) || scale_bias_std >= 0.1) return fail("scale_bias_std must be in [0, 0.1)");
+  if (!nonneg(scale_bias_std) || scale_bias_std >= 0.1)
+    return fail("scale_bias_std must be in [0, 0.1)");
   if (!nonneg(yaw_bias_std_rad_per_m)) return fail("yaw_bias_std_rad_per_m must be >= 0");
   return true;
 }
@@ -38,8 +39,8 @@ OdometryResult SimulateOdometry(RobotId robot, const Trajectory& keyframes,
     const Pose3 D = keyframes[k].T_world_body.Inverse() * keyframes[k + 1].T_world_body;
     const double len = D.t.norm();
     const double turn = RotationAngle(D.R());
-    const double sigma_t = std::max(options.min_translation_sigma_m,
-                                    options.translation_noise_fraction * len);
+    const double sigma_t =
+        std::max(options.min_translation_sigma_m, options.translation_noise_fraction * len);
     const double sigma_yaw = std::max(
         options.min_rotation_sigma_rad,
         std::sqrt(options.yaw_noise_rad_per_sqrt_m * options.yaw_noise_rad_per_sqrt_m * len +

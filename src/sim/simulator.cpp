@@ -11,40 +11,54 @@ namespace chorus::sim {
 
 const char* ToString(Preset preset) {
   switch (preset) {
-    case Preset::kTunnels: return "tunnels";
-    case Preset::kHybrid: return "hybrid";
-    case Preset::kOutdoor: return "outdoor";
+    case Preset::kTunnels:
+      return "tunnels";
+    case Preset::kHybrid:
+      return "hybrid";
+    case Preset::kOutdoor:
+      return "outdoor";
   }
   return "unknown";
 }
 
 bool FromString(const std::string& name, Preset* preset) {
-  if (name == "tunnels") *preset = Preset::kTunnels;
-  else if (name == "hybrid") *preset = Preset::kHybrid;
-  else if (name == "outdoor") *preset = Preset::kOutdoor;
-  else return false;
+  if (name == "tunnels")
+    *preset = Preset::kTunnels;
+  else if (name == "hybrid")
+    *preset = Preset::kHybrid;
+  else if (name == "outdoor")
+    *preset = Preset::kOutdoor;
+  else
+    return false;
   return true;
 }
 
 const char* ToString(StartPlacement placement) {
   switch (placement) {
-    case StartPlacement::kNear: return "near";
-    case StartPlacement::kScattered: return "scattered";
+    case StartPlacement::kNear:
+      return "near";
+    case StartPlacement::kScattered:
+      return "scattered";
   }
   return "unknown";
 }
 
 bool FromString(const std::string& name, StartPlacement* placement) {
-  if (name == "near") *placement = StartPlacement::kNear;
-  else if (name == "scattered") *placement = StartPlacement::kScattered;
-  else return false;
+  if (name == "near")
+    *placement = StartPlacement::kNear;
+  else if (name == "scattered")
+    *placement = StartPlacement::kScattered;
+  else
+    return false;
   return true;
 }
 
 const char* ToString(RobotStopReason reason) {
   switch (reason) {
-    case RobotStopReason::kPathLength: return "path_length";
-    case RobotStopReason::kDuration: return "duration";
+    case RobotStopReason::kPathLength:
+      return "path_length";
+    case RobotStopReason::kDuration:
+      return "duration";
   }
   return "unknown";
 }
@@ -58,9 +72,15 @@ SimulatorOptions SimulatorOptions::FromPreset(Preset preset) {
       o.num_robots = 8;
       o.path_length_m = 844.0;
       o.starts = StartPlacement::kNear;
-      o.world = {.width_m = 320.0, .depth_m = 200.0, .block_m = 40.0, .jitter_m = 3.0,
-                 .removal_fraction = 0.3, .levels = 2, .level_height_m = 5.0,
-                 .lower_level_fraction = 0.6, .ramps = 2};
+      o.world = {.width_m = 320.0,
+                 .depth_m = 200.0,
+                 .block_m = 40.0,
+                 .jitter_m = 3.0,
+                 .removal_fraction = 0.3,
+                 .levels = 2,
+                 .level_height_m = 5.0,
+                 .lower_level_fraction = 0.6,
+                 .ramps = 2};
       o.motion.turn_radius_m = 2.0;
       o.motion.explore_probability = 0.5;
       o.loop_closures.radius_m = 3.0;
@@ -73,9 +93,15 @@ SimulatorOptions SimulatorOptions::FromPreset(Preset preset) {
       o.num_robots = 8;
       o.path_length_m = 973.0;
       o.starts = StartPlacement::kNear;
-      o.world = {.width_m = 480.0, .depth_m = 360.0, .block_m = 60.0, .jitter_m = 6.0,
-                 .removal_fraction = 0.3, .levels = 2, .level_height_m = 6.0,
-                 .lower_level_fraction = 0.5, .ramps = 3};
+      o.world = {.width_m = 480.0,
+                 .depth_m = 360.0,
+                 .block_m = 60.0,
+                 .jitter_m = 6.0,
+                 .removal_fraction = 0.3,
+                 .levels = 2,
+                 .level_height_m = 6.0,
+                 .lower_level_fraction = 0.5,
+                 .ramps = 3};
       o.motion.turn_radius_m = 3.0;
       o.motion.explore_probability = 0.6;
       o.loop_closures.radius_m = 4.0;
@@ -88,9 +114,15 @@ SimulatorOptions SimulatorOptions::FromPreset(Preset preset) {
       o.num_robots = 6;
       o.path_length_m = 1007.0;
       o.starts = StartPlacement::kScattered;
-      o.world = {.width_m = 800.0, .depth_m = 600.0, .block_m = 100.0, .jitter_m = 10.0,
-                 .removal_fraction = 0.2, .levels = 1, .level_height_m = 5.0,
-                 .lower_level_fraction = 0.6, .ramps = 0};
+      o.world = {.width_m = 800.0,
+                 .depth_m = 600.0,
+                 .block_m = 100.0,
+                 .jitter_m = 10.0,
+                 .removal_fraction = 0.2,
+                 .levels = 1,
+                 .level_height_m = 5.0,
+                 .lower_level_fraction = 0.6,
+                 .ramps = 0};
       o.motion.turn_radius_m = 4.0;
       o.motion.explore_probability = 0.7;
       o.loop_closures.radius_m = 5.0;
@@ -193,7 +225,8 @@ std::vector<int> ChooseStarts(const StreetNetwork& world, const SimulatorOptions
         0, std::min<size_t>(3, by_centre.size() - 1))(rng)];
     std::vector<int> near = upper;
     std::sort(near.begin(), near.end(), [&](int a, int b) {
-      return (world.nodes[a] - world.nodes[hub]).norm() < (world.nodes[b] - world.nodes[hub]).norm();
+      return (world.nodes[a] - world.nodes[hub]).norm() <
+             (world.nodes[b] - world.nodes[hub]).norm();
     });
     for (int r = 0; r < o.num_robots; ++r) starts.push_back(near[size_t(r) % near.size()]);
     std::shuffle(starts.begin(), starts.end(), rng);
@@ -242,10 +275,9 @@ Result<Mission> Simulate(const SimulatorOptions& options) {
     robot.robot = RobotId(uint32_t(r));
     auto rng = Stream(options.seed, kRouteStream, uint64_t(r));
     std::normal_distribution<double> normal(0.0, 1.0);
-    robot.speed_mps =
-        mo.speed_mps * std::clamp(1.0 + mo.speed_spread * normal(rng), 0.5, 1.5);
-    const double needed_m = options.path_length_m > 0.0 ? options.path_length_m
-                                                        : options.duration_s * robot.speed_mps;
+    robot.speed_mps = mo.speed_mps * std::clamp(1.0 + mo.speed_spread * normal(rng), 0.5, 1.5);
+    const double needed_m =
+        options.path_length_m > 0.0 ? options.path_length_m : options.duration_s * robot.speed_mps;
     double route_m = 1.05 * needed_m + 20.0;
     for (int attempt = 0;; ++attempt) {
       const std::vector<int> route =

@@ -183,8 +183,10 @@ Result<StreetNetwork> BuildWorld(const WorldOptions& options, std::mt19937_64& r
   for (int s : order) {
     if (num_removed >= target) break;
     removed[s] = 1;
-    if (ConnectedWithout(w, removed)) ++num_removed;
-    else removed[s] = 0;
+    if (ConnectedWithout(w, removed))
+      ++num_removed;
+    else
+      removed[s] = 0;
   }
   std::vector<Segment> kept;
   for (size_t k = 0; k < w.segments.size(); ++k)

@@ -1,7 +1,6 @@
 // `chorus eval EST GT`: trajectory accuracy (ATE, RPE) and loop-closure inlier statistics.
 #include <fstream>
 #include <iostream>
-
 #include <nlohmann/json.hpp>
 
 #include "chorus/eval/decisions.h"
@@ -93,8 +92,11 @@ std::function<int()> Setup(CLI::App& sub) {
     std::cout << "eval " << a->est << " against " << a->gt << "\n\n"
               << eval::FormatAteTable(ate) << "\n"
               << eval::FormatRpeTable(rpe);
-    nlohmann::json j{{"estimate", a->est}, {"reference", a->gt}, {"ate_m", ate.team.rmse},
-                     {"ate", eval::ToJson(ate)}, {"rpe", eval::ToJson(rpe)}};
+    nlohmann::json j{{"estimate", a->est},
+                     {"reference", a->gt},
+                     {"ate_m", ate.team.rmse},
+                     {"ate", eval::ToJson(ate)},
+                     {"rpe", eval::ToJson(rpe)}};
     if (!a->loops.empty()) {
       auto graph = ReadPoseGraph(a->loops);
       if (!graph.ok()) return Fail("eval", graph.status().ToString());

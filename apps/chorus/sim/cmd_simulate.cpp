@@ -1,7 +1,6 @@
 // `chorus simulate`: a multi-robot mission at the pose-graph level (src/sim).
 #include <fstream>
 #include <iostream>
-
 #include <nlohmann/json.hpp>
 
 #include "chorus/sim/mission_io.h"
@@ -52,7 +51,8 @@ std::function<int()> Setup(CLI::App& sub) {
     if (a->inlier_fraction >= 0.0) o.loop_closures.inlier_fraction = a->inlier_fraction;
     if (!a->starts.empty() && !sim::FromString(a->starts, &o.starts))
       return Fail("simulate", "unknown --starts '" + a->starts + "' (near, scattered)");
-    if (a->initial == "true-start") o.initial_guess_from_true_start = true;
+    if (a->initial == "true-start")
+      o.initial_guess_from_true_start = true;
     else if (a->initial != "own-frame")
       return Fail("simulate", "unknown --initial-guess '" + a->initial + "'");
     std::string why;

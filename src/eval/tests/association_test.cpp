@@ -1,9 +1,10 @@
+#include "chorus/eval/association.h"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
 
-#include "chorus/eval/association.h"
 #include "chorus/graph/g2o.h"
 #include "chorus/testing/data.h"
 

@@ -1,8 +1,9 @@
+#include "chorus/eval/ate.h"
+
 #include <gtest/gtest.h>
 
 #include <random>
 
-#include "chorus/eval/ate.h"
 #include "chorus/eval/rpe.h"
 #include "chorus/geometry/random.h"
 
@@ -15,8 +16,7 @@ std::vector<TrajectorySample> Path(size_t n, double phase, std::mt19937_64& rng)
   for (size_t i = 0; i < n; ++i) {
     const double s = double(i);
     const Eigen::Vector3d p(2.0 * s, 10.0 * std::sin(0.1 * s + phase), 0.3 * std::cos(0.05 * s));
-    out.push_back({PoseId(i), int64_t(i) * 1'000'000'000LL,
-                   Pose3(RandomRotation(rng), p)});
+    out.push_back({PoseId(i), int64_t(i) * 1'000'000'000LL, Pose3(RandomRotation(rng), p)});
   }
   return out;
 }
@@ -79,7 +79,8 @@ TEST(Ate, RigidTransformIsZeroAfterSE3) {
 TEST(Ate, Sim3RecoversScale) {
   std::mt19937_64 rng(7);
   const TeamTrajectory gt = Team(rng, 2, 50);
-  const TeamTrajectory est = Transformed(gt, Pose3(RandomRotation(rng), Eigen::Vector3d(1, 2, 3)), 0.8);
+  const TeamTrajectory est =
+      Transformed(gt, Pose3(RandomRotation(rng), Eigen::Vector3d(1, 2, 3)), 0.8);
   AteOptions o;
   o.alignment = AlignmentType::kSim3;
   auto sim3 = ComputeAte(est, gt, o);
@@ -105,8 +106,8 @@ TEST(Ate, Sim3RecoversScale) {
 TEST(Ate, KnownOffsetWithoutAlignment) {
   std::mt19937_64 rng(1);
   const TeamTrajectory gt = Team(rng, 1, 30);
-  const TeamTrajectory est = Transformed(gt, Pose3(Eigen::Quaterniond::Identity(),
-                                                   Eigen::Vector3d(0.06, 0.0, 0.08)), 1.0);
+  const TeamTrajectory est =
+      Transformed(gt, Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.06, 0.0, 0.08)), 1.0);
   AteOptions o;
   o.alignment = AlignmentType::kNone;
   auto ate = ComputeAte(est, gt, o);
@@ -169,10 +170,11 @@ TEST(Rpe, DetectsOneRotationGlitch) {
   // From pose 15 on, the estimate is rotated by 5 degrees about z around pose 15.
   auto& s = est.robots[RobotId(0)];
   const Pose3 pivot = s[15].T_world_body;
-  const Pose3 glitch = pivot * Pose3(Eigen::Quaterniond(Eigen::AngleAxisd(5.0 * M_PI / 180.0,
-                                                                          Eigen::Vector3d::UnitZ())),
-                                     Eigen::Vector3d::Zero()) *
-                       pivot.Inverse();
+  const Pose3 glitch =
+      pivot *
+      Pose3(Eigen::Quaterniond(Eigen::AngleAxisd(5.0 * M_PI / 180.0, Eigen::Vector3d::UnitZ())),
+            Eigen::Vector3d::Zero()) *
+      pivot.Inverse();
   for (size_t i = 15; i < s.size(); ++i) s[i].T_world_body = glitch * s[i].T_world_body;
   RpeOptions o;
   o.index_delta = 1;

@@ -1,11 +1,11 @@
+#include "chorus/eval/loop_closures.h"
+
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
-
 #include <sstream>
 
 #include "chorus/eval/decisions.h"
-#include "chorus/eval/loop_closures.h"
 #include "chorus/eval/report.h"
 
 namespace chorus::eval {
@@ -31,9 +31,9 @@ Measurement Loop(const TeamTrajectory& gt, GlobalPoseId a, GlobalPoseId b, const
 }
 
 Pose3 Offset(double dx, double yaw_deg) {
-  return Pose3(Eigen::Quaterniond(Eigen::AngleAxisd(yaw_deg * M_PI / 180.0,
-                                                    Eigen::Vector3d::UnitZ())),
-               Eigen::Vector3d(dx, 0, 0));
+  return Pose3(
+      Eigen::Quaterniond(Eigen::AngleAxisd(yaw_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ())),
+      Eigen::Vector3d(dx, 0, 0));
 }
 
 TEST(LoopClosures, PaperRule) {
@@ -43,11 +43,11 @@ TEST(LoopClosures, PaperRule) {
   Measurement odo = Loop(gt, {0, 0}, {0, 1}, Pose3());
   odo.known_inlier = true;
   g.measurements.push_back(odo);
-  g.measurements.push_back(Loop(gt, {0, 0}, {0, 4}, Pose3()));               // exact
-  g.measurements.push_back(Loop(gt, {0, 1}, {1, 3}, Offset(0.09, 0.0)));     // 9 cm
-  g.measurements.push_back(Loop(gt, {0, 2}, {1, 5}, Offset(0.11, 0.0)));     // 11 cm
-  g.measurements.push_back(Loop(gt, {1, 0}, {1, 4}, Offset(0.0, 9.5)));      // 9.5 deg
-  g.measurements.push_back(Loop(gt, {1, 1}, {0, 5}, Offset(0.0, 10.5)));     // 10.5 deg
+  g.measurements.push_back(Loop(gt, {0, 0}, {0, 4}, Pose3()));            // exact
+  g.measurements.push_back(Loop(gt, {0, 1}, {1, 3}, Offset(0.09, 0.0)));  // 9 cm
+  g.measurements.push_back(Loop(gt, {0, 2}, {1, 5}, Offset(0.11, 0.0)));  // 11 cm
+  g.measurements.push_back(Loop(gt, {1, 0}, {1, 4}, Offset(0.0, 9.5)));   // 9.5 deg
+  g.measurements.push_back(Loop(gt, {1, 1}, {0, 5}, Offset(0.0, 10.5)));  // 10.5 deg
   auto c = ClassifyLoopClosures(g, gt);
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   ASSERT_EQ(c->verdicts.size(), 5u);
@@ -95,7 +95,7 @@ TEST(LoopClosures, PrecisionAndRecall) {
   g.measurements.push_back(Loop(gt, {0, 0}, {0, 4}, Pose3()));            // inlier
   g.measurements.push_back(Loop(gt, {0, 1}, {1, 3}, Pose3()));            // inlier
   g.measurements.push_back(Loop(gt, {0, 2}, {1, 5}, Offset(2.0, 40.0)));  // outlier
-  g.measurements.push_back(Loop(gt, {1, 0}, {1, 4}, Offset(1.0, 0.0)));  // outlier
+  g.measurements.push_back(Loop(gt, {1, 0}, {1, 4}, Offset(1.0, 0.0)));   // outlier
   auto truth = ClassifyLoopClosures(g, gt);
   ASSERT_TRUE(truth.ok());
   // The solver kept the first inlier and the first outlier.
@@ -150,15 +150,16 @@ TEST(LoopClosures, RejectedEdgesFromASolverSummary) {
   EXPECT_DOUBLE_EQ(score->precision, 1.0);
   EXPECT_DOUBLE_EQ(score->recall, 0.5);
   // Hostile or mismatched input is an error naming the entry, never a wrong score.
-  for (const char* bad : {"", "{", "[]", R"({"outlier_edges": 3})",
-                          R"({"outlier_edges": [{"index": -1, "from": [0, 2], "to": [1, 5]}]})",
-                          R"({"outlier_edges": [{"index": 2, "from": [0], "to": [1, 5]}]})",
-                          R"({"outlier_edges": [{"index": 2, "from": [0, 2], "to": "x"}]})",
-                          R"({"outlier_edges": [{"index": 9, "from": [0, 2], "to": [1, 5]}]})",
-                          R"({"outlier_edges": [{"index": 2, "from": [0, 3], "to": [1, 5]}]})",
-                          R"({"outlier_edges": [{"index": 2, "from": [0, 2], "to": [1, 5]},
+  for (const char* bad :
+       {"", "{", "[]", R"({"outlier_edges": 3})",
+        R"({"outlier_edges": [{"index": -1, "from": [0, 2], "to": [1, 5]}]})",
+        R"({"outlier_edges": [{"index": 2, "from": [0], "to": [1, 5]}]})",
+        R"({"outlier_edges": [{"index": 2, "from": [0, 2], "to": "x"}]})",
+        R"({"outlier_edges": [{"index": 9, "from": [0, 2], "to": [1, 5]}]})",
+        R"({"outlier_edges": [{"index": 2, "from": [0, 3], "to": [1, 5]}]})",
+        R"({"outlier_edges": [{"index": 2, "from": [0, 2], "to": [1, 5]},
                                                 {"index": 2, "from": [0, 2], "to": [1, 5]}]})",
-                          R"({"outlier_edges": [{"index": 2, "from": [1e30, 2], "to": [1, 5]}]})"}) {
+        R"({"outlier_edges": [{"index": 2, "from": [1e30, 2], "to": [1, 5]}]})"}) {
     auto r = parse(bad);
     ASSERT_FALSE(r.ok()) << bad;
     EXPECT_NE(r.status().message().find("solve.json"), std::string::npos) << r.status().message();

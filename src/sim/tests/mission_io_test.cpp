@@ -1,15 +1,15 @@
+#include "chorus/sim/mission_io.h"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "chorus/eval/ate.h"
 #include "chorus/eval/team_trajectory.h"
 #include "chorus/graph/g2o.h"
 #include "chorus/graph/kimera_csv.h"
-#include "chorus/sim/mission_io.h"
 #include "chorus/testing/data.h"
 
 namespace chorus::sim {

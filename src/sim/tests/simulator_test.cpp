@@ -1,10 +1,11 @@
+#include "chorus/sim/simulator.h"
+
 #include <gtest/gtest.h>
 
 #include <set>
 
 #include "chorus/eval/loop_closures.h"
 #include "chorus/eval/rpe.h"
-#include "chorus/sim/simulator.h"
 
 namespace chorus::sim {
 namespace {
@@ -97,8 +98,9 @@ TEST(Simulator, MotionIsRealistic) {
   }
   // Parked after stopping; sampled positions cover every robot at every tick.
   const SimRobot& r0 = m->robots[0];
-  EXPECT_LT((m->PositionAt(r0.robot, r0.end_time_s + 100.0) -
-             r0.ground_truth.back().T_world_body.t).norm(), 2.1);
+  EXPECT_LT((m->PositionAt(r0.robot, r0.end_time_s + 100.0) - r0.ground_truth.back().T_world_body.t)
+                .norm(),
+            2.1);
   const auto samples = m->SamplePositions(1.0);
   EXPECT_EQ(samples.size(), (size_t(std::floor(m->Duration())) + 1) * m->robots.size());
 }
@@ -204,9 +206,8 @@ TEST(Simulator, LoopClosuresAreTrueRevisits) {
     if (l.kind == LoopClosureKind::kAliasingOutlier) groups[l.group].push_back(&l);
   ASSERT_FALSE(groups.empty());
   for (auto& [g, members] : groups) {
-    std::sort(members.begin(), members.end(), [](auto* x, auto* y) {
-      return x->measurement.from < y->measurement.from;
-    });
+    std::sort(members.begin(), members.end(),
+              [](auto* x, auto* y) { return x->measurement.from < y->measurement.from; });
     for (size_t k = 1; k < members.size(); ++k) {
       EXPECT_EQ(members[k]->measurement.from.pose.value(),
                 members[k - 1]->measurement.from.pose.value() + 1);

@@ -1,9 +1,10 @@
+#include "chorus/sim/world.h"
+
 #include <gtest/gtest.h>
 
 #include <set>
 
 #include "chorus/sim/motion.h"
-#include "chorus/sim/world.h"
 
 namespace chorus::sim {
 namespace {
@@ -80,8 +81,7 @@ TEST(Motion, ArcsAndInPlaceTurns) {
   const double t_turn = track->TimeAtDistance(36.0 + M_PI);
   EXPECT_NEAR(track->DistanceAt(t_turn + 3.0), 36.0 + M_PI, 1e-9);
   EXPECT_LT((track->PoseAt(t_turn + 3.0).t - Eigen::Vector3d(20, 20, 0)).norm(), 1e-9);
-  EXPECT_NEAR(track->Duration(), track->Length() / 1.0 + M_PI / mo.in_place_turn_rate_rad_s,
-              1e-9);
+  EXPECT_NEAR(track->Duration(), track->Length() / 1.0 + M_PI / mo.in_place_turn_rate_rad_s, 1e-9);
   EXPECT_NEAR(std::abs(track->PoseAt(track->Duration()).Yaw()), M_PI / 2, 1e-9);
   // Bad routes are errors.
   EXPECT_FALSE(RobotTrack::FromRoute(w, {0}, 1.0, mo).ok());

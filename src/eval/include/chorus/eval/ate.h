@@ -43,11 +43,11 @@ struct RobotAte {
   RobotId robot;
   size_t num_pairs = 0;
   size_t unmatched_est = 0;
-  ErrorStats team_aligned;         // position error (m) under the team alignment
-  ErrorStats rotation_deg;         // rotation error (deg) under the team alignment
-  ErrorStats self_aligned;         // position error (m) under this robot's own alignment
-  Alignment self_alignment;        // maps this robot's estimate into the reference frame
-  std::vector<double> errors_m;    // per pair, team alignment (only with keep_errors)
+  ErrorStats team_aligned;       // position error (m) under the team alignment
+  ErrorStats rotation_deg;       // rotation error (deg) under the team alignment
+  ErrorStats self_aligned;       // position error (m) under this robot's own alignment
+  Alignment self_alignment;      // maps this robot's estimate into the reference frame
+  std::vector<double> errors_m;  // per pair, team alignment (only with keep_errors)
 };
 
 struct AteResult {

@@ -2,10 +2,9 @@
 // Evaluation results as JSON (nlohmann-json; units in key names: `rmse_m`, `max_deg`) and as
 // readable fixed-width tables for the terminal.
 
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json_fwd.hpp>
 
 #include "chorus/eval/ate.h"
 #include "chorus/eval/loop_closures.h"

@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "chorus/common/status.h"
-#include "chorus/eval/ate.h"
 #include "chorus/eval/association.h"
+#include "chorus/eval/ate.h"
 
 namespace chorus::eval {
 

@@ -60,12 +60,12 @@ struct LoopClosureOptions {
 struct KeyframeInfo {
   GlobalPoseId id;
   int64_t t_ns = 0;
-  Pose3 T_global_body;       // ground truth
-  double distance_m = 0.0;   // path length travelled by its robot until this keyframe
+  Pose3 T_global_body;      // ground truth
+  double distance_m = 0.0;  // path length travelled by its robot until this keyframe
 };
 
 struct SimLoopClosure {
-  Measurement measurement;       // noisy, with the reported information
+  Measurement measurement;  // noisy, with the reported information
   LoopClosureKind kind = LoopClosureKind::kInlier;
   int group = -1;                // aliasing group index, -1 otherwise
   int64_t detection_t_ns = 0;    // when it could be detected: the later keyframe's time

@@ -13,9 +13,8 @@
 //   world.json                      the street network in the global frame (nodes, segments)
 // `chorus eval` reads gt/ and odometry/ (robot<K>.tum naming of chorus/eval/team_trajectory.h).
 
-#include <string>
-
 #include <nlohmann/json_fwd.hpp>
+#include <string>
 
 #include "chorus/common/status.h"
 #include "chorus/sim/simulator.h"

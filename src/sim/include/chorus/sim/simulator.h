@@ -81,13 +81,13 @@ const char* ToString(RobotStopReason reason);
 struct SimRobot {
   RobotId robot;
   double speed_mps = 0.0;
-  RobotTrack track;           // continuous motion, world frame
-  double end_time_s = 0.0;    // when it stopped (stays parked afterwards)
+  RobotTrack track;         // continuous motion, world frame
+  double end_time_s = 0.0;  // when it stopped (stays parked afterwards)
   RobotStopReason stop_reason = RobotStopReason::kPathLength;
   double path_length_m = 0.0;
-  Trajectory ground_truth;    // keyframes, global frame
-  Trajectory odometry;        // dead reckoning from the true start, global frame
-  double scale_bias = 0.0;    // odometry biases drawn for this robot
+  Trajectory ground_truth;  // keyframes, global frame
+  Trajectory odometry;      // dead reckoning from the true start, global frame
+  double scale_bias = 0.0;  // odometry biases drawn for this robot
   double yaw_bias_rad_per_m = 0.0;
 };
 
@@ -116,9 +116,9 @@ struct SimSummary {
   double inlier_fraction = 0.0;   // inliers / loop closures (0 without loop closures)
   double requested_inlier_fraction = 0.0;
   double total_path_length_m = 0.0;
-  double world_length_m = 0.0;    // total length of the street network
+  double world_length_m = 0.0;  // total length of the street network
   double mission_duration_s = 0.0;
-  double time_s = 0.0;            // wall time of Simulate()
+  double time_s = 0.0;  // wall time of Simulate()
   std::vector<RobotSummary> robots;
   // Anything that did not go as requested (e.g. fewer outliers than asked); empty otherwise.
   std::string message;
@@ -134,8 +134,8 @@ struct PositionSample {
 
 struct Mission {
   SimulatorOptions options;
-  StreetNetwork world;          // world frame
-  Pose3 T_global_world;         // maps world coordinates into the global frame
+  StreetNetwork world;           // world frame
+  Pose3 T_global_world;          // maps world coordinates into the global frame
   std::vector<SimRobot> robots;  // index = robot id
   // The noisy graph: initial guess from odometry, odometry edges (robot by robot), then loop
   // closures in detection order; robot 0's first pose is fixed. Poses carry timestamps.

@@ -4,11 +4,10 @@
 // campus). Built from a jittered grid with a fraction of its segments removed (keeping the
 // network connected), so blocks, dead ends and long corridors all occur.
 
+#include <Eigen/Core>
 #include <random>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "chorus/common/status.h"
 
@@ -39,15 +38,15 @@ struct WorldOptions {
 };
 
 struct Segment {
-  int a = 0, b = 0;        // intersection indices
+  int a = 0, b = 0;  // intersection indices
   double length_m = 0.0;
 };
 
 struct StreetNetwork {
-  std::vector<Eigen::Vector3d> nodes;        // intersections, world frame (z up)
-  std::vector<int> node_level;               // 0: upper, 1: lower
+  std::vector<Eigen::Vector3d> nodes;  // intersections, world frame (z up)
+  std::vector<int> node_level;         // 0: upper, 1: lower
   std::vector<Segment> segments;
-  std::vector<std::vector<int>> incident;    // per node, indices into segments
+  std::vector<std::vector<int>> incident;  // per node, indices into segments
 
   int Other(int segment, int node) const;
   double TotalLength() const;
