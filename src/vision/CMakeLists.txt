@@ -21,3 +21,13 @@ chorus_add_library(vision
     pr_eval.cpp
   DEPS chorus::common chorus::geometry chorus::graph Eigen3::Eigen
   PRIVATE_DEPS ${OpenCV_LIBS} opengv ZLIB::ZLIB)
+
+chorus_add_test(test_vision
+  SOURCES
+    tests/vocabulary_test.cpp
+    tests/database_test.cpp
+    tests/keyframe_test.cpp
+    tests/features_test.cpp
+    tests/verification_test.cpp
+    tests/place_recognition_test.cpp
+  DEPS chorus::vision chorus::geometry ZLIB::ZLIB)

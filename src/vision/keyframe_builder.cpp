@@ -85,7 +85,8 @@ std::string KeyframeBuildSummary::BriefReport() const {
 }
 
 void ComputeBow(const Vocabulary& vocabulary, int direct_index_level, Keyframe* kf) {
-  const int level = direct_index_level < 0 ? vocabulary.DefaultDirectIndexLevel() : direct_index_level;
+  const int level =
+      direct_index_level < 0 ? vocabulary.DefaultDirectIndexLevel() : direct_index_level;
   kf->bow = vocabulary.Transform(kf->descriptors, &kf->direct_index, level);
 }
 

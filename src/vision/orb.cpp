@@ -18,14 +18,11 @@ bool OrbOptions::IsValid(std::string* why) const {
   if (!(scale_factor > 1.0 && scale_factor <= 4.0)) return fail("scale_factor must be in (1, 4]");
   if (num_levels < 1 || num_levels > 32) return fail("num_levels must be in [1, 32]");
   if (fast_threshold < 1 || fast_threshold > 255) return fail("fast_threshold must be in [1, 255]");
-  if (min_fast_threshold < 1 || min_fast_threshold > fast_threshold) {
-    return fail("min_fast_threshold must be in [1, fast_threshold]");
-  }
   if (patch_size < 3 || edge_threshold < patch_size / 2 + 1) {
     return fail("patch_size must be >= 3 and edge_threshold > patch_size / 2");
   }
   if (cell_size_px < 0) return fail("cell_size_px must be >= 0 (0 disables bucketing)");
-  if (!(oversample >= 1.0 && oversample <= 20.0)) return fail("oversample must be in [1, 20]");
+  if (!(oversample >= 1.0 && oversample <= 50.0)) return fail("oversample must be in [1, 50]");
   return true;
 }
 
@@ -106,24 +103,6 @@ Result<Features> OrbExtractor::Extract(const GrayImage& image, OrbSummary* summa
     } else {
       const int n = static_cast<int>(std::ceil(o.num_features * o.oversample));
       MakeOrb(o, n, o.fast_threshold)->detect(img, candidates);
-      // Second pass, at the low threshold, restricted to the cells the first pass left empty.
-      std::vector<int> count(num_cells, 0);
-      for (const auto& kp : candidates) ++count[grid.CellOf(kp.pt)];
-      cv::Mat mask(img.size(), CV_8UC1, cv::Scalar(0));
-      for (int c = 0; c < num_cells; ++c) {
-        if (count[c] > 0) continue;
-        ++s.second_pass_cells;
-        const int x0 = static_cast<int>((c % grid.cols) * grid.cell_w);
-        const int y0 = static_cast<int>((c / grid.cols) * grid.cell_h);
-        const int x1 = std::min(image.width, static_cast<int>(std::ceil(x0 + grid.cell_w)));
-        const int y1 = std::min(image.height, static_cast<int>(std::ceil(y0 + grid.cell_h)));
-        mask(cv::Rect(x0, y0, x1 - x0, y1 - y0)).setTo(255);
-      }
-      if (s.second_pass_cells > 0 && o.min_fast_threshold < o.fast_threshold) {
-        std::vector<cv::KeyPoint> extra;
-        MakeOrb(o, n, o.min_fast_threshold)->detect(img, extra, mask);
-        candidates.insert(candidates.end(), extra.begin(), extra.end());
-      }
     }
   } catch (const cv::Exception& e) {
     return InternalError(std::string("ORB detection failed: ") + e.what());

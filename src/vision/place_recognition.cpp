@@ -71,7 +71,7 @@ std::vector<PlaceCandidate> PlaceRecognizer::Query(GlobalPoseId query, const Bow
   const uint64_t recent = options_.recent_keyframes_excluded;
   QueryFilter filter;
   filter.accept = [&](GlobalPoseId id) {
-    if (id.robot != query.robot) return !options_.inter_robot_only;
+    if (id.robot != query.robot) return true;
     if (options_.inter_robot_only) return false;
     // Own keyframes: only those more than `recent` keyframes before the query.
     return id.pose.value() < qp && qp - id.pose.value() > recent;

@@ -125,10 +125,15 @@ bool Zncc(const GrayImage& L, const GrayImage& R, int xl, int y, int x_lo, int x
   const int side = 2 * w + 1, area = side * side;
   const int n = x_hi - x_lo + 1;
   const int width = n + side - 1;  // strip columns x_lo - w .. x_hi + w
-  scratch->resize(area + 2 * width);
+  scratch->resize(area + 2 * width + side * width);
   float* t = scratch->data();
   float* cs = t + area;
   float* cs2 = cs + width;
+  float* strip = cs2 + width;  // right rows y-w..y+w, columns x_lo-w..x_hi+w, as floats
+  for (int r = 0; r < side; ++r) {
+    const uint8_t* row = &R.pixels[static_cast<size_t>(y - w + r) * R.width + x_lo - w];
+    for (int c = 0; c < width; ++c) strip[r * width + c] = row[c];
+  }
   double mean = 0;
   for (int r = 0; r < side; ++r) {
     const uint8_t* row = &L.pixels[static_cast<size_t>(y - w + r) * L.width + xl - w];
@@ -148,15 +153,25 @@ bool Zncc(const GrayImage& L, const GrayImage& R, int xl, int y, int x_lo, int x
   for (int c = 0; c < width; ++c) {
     float a = 0, b = 0;
     for (int r = 0; r < side; ++r) {
-      const float v = R.pixels[static_cast<size_t>(y - w + r) * R.width + x_lo - w + c];
+      const float v = strip[r * width + c];
       a += v;
       b += v * v;
     }
     cs[c] = a;
     cs2[c] = b;
   }
+  // Cross terms for all positions at once: for each template pixel, an axpy over the
+  // positions (contiguous, vectorizes), instead of a short dot product per position.
   score->assign(n, 0.f);
-  float S = 0, S2 = 0;
+  float* dot = score->data();
+  for (int r = 0; r < side; ++r) {
+    for (int c = 0; c < side; ++c) {
+      const float tv = t[r * side + c];
+      const float* src = strip + r * width + c;
+      for (int p = 0; p < n; ++p) dot[p] += tv * src[p];
+    }
+  }
+  double S = 0, S2 = 0;  // exact: integer pixel sums (float column sums are exact below 2^24)
   for (int c = 0; c < side; ++c) {
     S += cs[c];
     S2 += cs2[c];
@@ -166,14 +181,8 @@ bool Zncc(const GrayImage& L, const GrayImage& R, int xl, int y, int x_lo, int x
       S += cs[p + side - 1] - cs[p - 1];
       S2 += cs2[p + side - 1] - cs2[p - 1];
     }
-    float dot = 0;
-    for (int r = 0; r < side; ++r) {
-      const uint8_t* row = &R.pixels[static_cast<size_t>(y - w + r) * R.width + x_lo - w + p];
-      const float* tr = t + r * side;
-      for (int c = 0; c < side; ++c) dot += tr[c] * row[c];
-    }
-    const float var = S2 - S * S / area;
-    (*score)[p] = var > 1e-3f * area ? dot * inv_tn / std::sqrt(var) : 0.f;
+    const double var = S2 - S * S / area;
+    dot[p] = var > 1e-3 * area ? static_cast<float>(dot[p] * inv_tn / std::sqrt(var)) : 0.f;
   }
   return true;
 }

@@ -242,7 +242,11 @@ BowVector Vocabulary::Transform(const std::vector<Descriptor>& descriptors,
 }
 
 int Vocabulary::DefaultDirectIndexLevel() const {
-  return std::clamp(2, 1, std::max(1, max_depth_ - 1));
+  // The first level (k nodes, ~100 features each for 1000 features and k = 10): 10x fewer
+  // comparisons than brute force while each feature still meets enough competitors for the
+  // ratio test to reject ambiguous matches (deeper levels keep more outliers, which costs more
+  // in RANSAC than it saves in matching; see docs/benchmarks/vision.md).
+  return 1;
 }
 
 std::string Vocabulary::Describe() const {

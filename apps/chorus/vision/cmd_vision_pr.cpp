@@ -51,7 +51,10 @@ int Run(PrArgs a) {
     return Fail(cmd, "--method must be bow, full or both");
   }
   if (a.vocab.empty() == a.train_dirs.empty()) return Fail(cmd, "give exactly one of --vocab or --train-dir");
-  if (a.no_bucketing) a.orb.cell_size_px = 0;
+  if (a.no_bucketing) {
+    a.orb.cell_size_px = 0;
+    a.orb.fast_threshold = 20;
+  }
   KeyframeOptions ko;
   ko.orb = a.orb;
   auto extractor = OrbExtractor::Create(ko.orb);

@@ -39,7 +39,10 @@ int Run(VerifyArgs a) {
     return Fail(cmd, "give either --left-a/--right-a/--left-b/--right-b (stereo) or "
                      "--color-a/--depth-a/--color-b/--depth-b (RGB-D)");
   }
-  if (a.no_bucketing) a.orb.cell_size_px = 0;
+  if (a.no_bucketing) {
+    a.orb.cell_size_px = 0;
+    a.orb.fast_threshold = 20;
+  }
   KeyframeOptions ko;
   ko.orb = a.orb;
   std::optional<Vocabulary> voc;

@@ -29,7 +29,10 @@ int RunTrain(TrainArgs a) {
     return Fail(cmd, "unknown weighting '" + a.weighting + "' (tf-idf, tf, idf, binary)");
   }
   OrbOptions orb = a.orb;
-  if (a.no_bucketing) orb.cell_size_px = 0;
+  if (a.no_bucketing) {
+    orb.cell_size_px = 0;
+    orb.fast_threshold = 20;
+  }
   auto extractor = OrbExtractor::Create(orb);
   if (!extractor.ok()) return Fail(cmd, extractor.status().ToString());
   Timer timer;

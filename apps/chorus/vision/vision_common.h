@@ -54,7 +54,8 @@ inline Result<std::vector<std::string>> ListImages(const std::string& dir,
 // ORB options shared by the commands' flags.
 inline void AddOrbFlags(CLI::App& sub, vision::OrbOptions* orb, bool* no_bucketing) {
   sub.add_option("--features", orb->num_features, "ORB features per image")->capture_default_str();
-  sub.add_flag("--no-bucketing", *no_bucketing, "plain OpenCV ORB (no grid bucketing)");
+  sub.add_flag("--no-bucketing", *no_bucketing,
+               "plain OpenCV ORB (no grid bucketing, OpenCV's FAST threshold 20)");
 }
 
 inline Status WriteJson(const nlohmann::json& j, const std::string& path) {

@@ -4,6 +4,8 @@
 
 #include <random>
 
+#include <Eigen/Eigenvalues>
+
 #include "chorus/geometry/random.h"
 #include "chorus/graph/trajectory.h"
 #include "chorus/testing/data.h"

@@ -97,7 +97,7 @@ class Vocabulary {
   // L1-normalized BoW vector of an image's descriptors; optionally its direct index at
   // `direct_index_level` (levels below the root; DBoW2's levelsup = L - level).
   BowVector Transform(const std::vector<Descriptor>& descriptors,
-                      FeatureVector* direct_index = nullptr, int direct_index_level = 2) const;
+                      FeatureVector* direct_index = nullptr, int direct_index_level = 1) const;
   double Score(const BowVector& a, const BowVector& b) const { return ScoreL1(a, b); }
 
   int k() const { return k_; }
@@ -109,7 +109,7 @@ class Vocabulary {
   int max_depth() const { return max_depth_; }
   float WordWeight(WordId w) const { return weight_[node_of_word_[w]]; }
   const Descriptor& WordDescriptor(WordId w) const { return descriptor_[node_of_word_[w]]; }
-  // Levels-below-root of the default direct index used by matching (clamped to the tree).
+  // Levels-below-root of the default direct index used by matching (1: the root's children).
   int DefaultDirectIndexLevel() const;
   // "k=10 L=5 nodes=... words=... weighting=tf-idf scoring=L1"
   std::string Describe() const;
