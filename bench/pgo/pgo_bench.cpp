@@ -171,15 +171,38 @@ int Optimum(const Flags& f) {
   b.lm.gradient_tolerance = 1e-15;
   b.lm.parameter_tolerance = 1e-15;
   b.lm.initial_trust_region_radius = 1e4;  // Ceres' default: a different path to the optimum
-  const SolveResult ra = SolveOrDie(g, a), rb = SolveOrDie(g, b);
+  SolverOptions a_tight = b;  // chordal start, tight tolerance
+  a_tight.init = InitMethod::kChordal;
+  a_tight.lm.initial_trust_region_radius = a.lm.initial_trust_region_radius;
+  const SolveResult ra = SolveOrDie(g, a), rb = SolveOrDie(g, b), rt = SolveOrDie(g, a_tight);
   const auto [dt, dr] = Compare(ra.graph, rb.graph);
+  const auto [dt_tight, dr_tight] = Compare(rt.graph, rb.graph);
   json j = {{"graph", f.positional[0]},
             {"chordal", SummaryJson(ra.summary)},
+            {"chordal_tight", SummaryJson(rt.summary)},
             {"independent", SummaryJson(rb.summary)},
             {"max_translation_diff_m", dt},
-            {"max_rotation_diff_rad", dr}};
+            {"max_rotation_diff_rad", dr},
+            {"tight_max_translation_diff_m", dt_tight},
+            {"tight_max_rotation_diff_rad", dr_tight}};
   std::cout << j.dump() << std::endl;
   return 0;
+}
+
+// r^T Omega r of measurement m at the poses of `at`.
+double SquaredResidual(const Measurement& m, const PoseGraph& at) {
+  const Vector6d e = Between(m.T_from_to, at.pose(m.from).Inverse() * at.pose(m.to));
+  return e.dot(m.information * e);
+}
+
+// The TLS objective 0.5 sum_odometry r2 + 0.5 sum_candidates min(r2, c2) of graph g at `at`.
+double TlsObjective(const PoseGraph& g, const PoseGraph& at, double c2) {
+  double cost = 0.0;
+  for (const Measurement& m : g.measurements) {
+    const double r2 = SquaredResidual(m, at);
+    cost += 0.5 * (m.known_inlier ? r2 : std::min(r2, c2));
+  }
+  return cost;
 }
 
 // RMSE of positions against a reference after SE(3) alignment, by pose id.
@@ -245,13 +268,16 @@ int Vertigo(const Flags& f) {
     if (!r.inliers[k]) continue;
     const Measurement& m = g.measurements[k];
     // Its residual at the outlier-free solution: how far from consistent it really is.
-    const Vector6d e = Between(m.T_from_to, ref.graph.pose(m.from).Inverse() * ref.graph.pose(m.to));
     accepted.push_back({{"index", k},
                         {"from", m.from.pose.value()},
                         {"to", m.to.pose.value()},
-                        {"r2_at_clean_solution", e.dot(m.information * e)}});
+                        {"r2_at_clean_solution", SquaredResidual(m, ref.graph)}});
   }
   j["accepted_outlier_edges"] = accepted;
+  // TLS objective (of the corrupted graph) at the solution found and at the outlier-free one:
+  // when the former is not larger, TLS itself prefers the solution found.
+  j["tls_objective_found"] = TlsObjective(g, r.graph, r.summary.noise_bound_chi2);
+  j["tls_objective_clean"] = TlsObjective(g, ref.graph, r.summary.noise_bound_chi2);
   j["time_s"] = r.summary.total_time_s;
   std::cout << j.dump() << std::endl;
   return 0;
@@ -273,9 +299,30 @@ int Appended(const Flags& f) {
     json e = {{"index", i}, {"from", m.from.pose.value()}, {"to", m.to.pose.value()}};
     (i >= first ? rejected_appended : rejected_other).push_back(e);
   }
+  // The graph without the appended edges, solved plainly: how well every loop closure fits it.
+  PoseGraph head = g;
+  head.measurements.resize(first);
+  SolverOptions plain;
+  plain.robust = RobustKernel::kNone;
+  const SolveResult clean = SolveOrDie(head, plain);
+  double max_head_r2 = 0.0;
+  for (size_t i = 0; i < first; ++i)
+    if (!g.measurements[i].known_inlier)
+      max_head_r2 = std::max(max_head_r2, SquaredResidual(g.measurements[i], clean.graph));
+  json appended_r2 = json::array();
+  for (size_t i = first; i < g.measurements.size(); ++i) {
+    const Measurement& m = g.measurements[i];
+    appended_r2.push_back({{"index", i},
+                           {"from", m.from.pose.value()},
+                           {"to", m.to.pose.value()},
+                           {"r2", SquaredResidual(m, clean.graph)},
+                           {"rejected", !r.inliers[i]}});
+  }
   json j = SummaryJson(r.summary);
   j["graph"] = f.positional[0];
   j["appended"] = k;
+  j["max_loop_r2_without_appended"] = max_head_r2;
+  j["appended_r2_without_appended"] = appended_r2;
   j["rejected_appended"] = rejected_appended;
   j["rejected_other"] = rejected_other;
   j["time_s"] = r.summary.total_time_s;

@@ -240,9 +240,17 @@ void PoseGraphProblem::SetWeight(size_t k, double w) {
 double PoseGraphProblem::weight(size_t k) const { return impl_->costs.at(k)->weight(); }
 
 void PoseGraphProblem::SetPoses(const PoseGraph& graph) {
+  std::vector<Pose3> poses;
+  poses.reserve(impl_->ids.size());
+  for (const GlobalPoseId& id : impl_->ids) poses.push_back(graph.pose(id));
+  SetPoses(poses);
+}
+
+void PoseGraphProblem::SetPoses(const std::vector<Pose3>& poses) {
   Impl& d = *impl_;
+  CHORUS_CHECK(poses.size() == d.ids.size());
   for (size_t i = 0; i < d.ids.size(); ++i) {
-    const Pose3& T = graph.pose(d.ids[i]);
+    const Pose3& T = poses[i];
     PoseBlock& x = d.blocks[i];
     x[0] = T.t.x();
     x[1] = T.t.y();
@@ -257,6 +265,20 @@ void PoseGraphProblem::GetPoses(PoseGraph* graph) const {
     const PoseBlock& x = d.blocks[i];
     graph->pose(d.ids[i]) = Pose3(QuatOf(x.data()), Eigen::Vector3d(x[0], x[1], x[2]));
   }
+}
+
+std::vector<double> PoseGraphProblem::Parameters() const {
+  std::vector<double> out;
+  out.reserve(impl_->blocks.size() * kAmbient);
+  for (const PoseBlock& b : impl_->blocks) out.insert(out.end(), b.begin(), b.end());
+  return out;
+}
+
+void PoseGraphProblem::SetParameters(const std::vector<double>& values) {
+  CHORUS_CHECK(values.size() == impl_->blocks.size() * kAmbient);
+  for (size_t i = 0; i < impl_->blocks.size(); ++i)
+    std::copy(values.begin() + i * kAmbient, values.begin() + (i + 1) * kAmbient,
+              impl_->blocks[i].begin());
 }
 
 LmOutcome PoseGraphProblem::Solve(const LmSettings& s) {

@@ -58,8 +58,13 @@ class PoseGraphProblem {
   double weight(size_t measurement) const;
   // Loads the poses of `graph` (same ids as at construction) as the current estimate.
   void SetPoses(const PoseGraph& graph);
+  // The same from every pose of the graph in id order.
+  void SetPoses(const std::vector<Pose3>& poses);
   // Writes the current estimate into graph->poses (poses not in the problem are untouched).
   void GetPoses(PoseGraph* graph) const;
+  // The raw parameter values, to restore an estimate exactly.
+  std::vector<double> Parameters() const;
+  void SetParameters(const std::vector<double>& values);
 
   LmOutcome Solve(const LmSettings& settings);
 

@@ -3,7 +3,6 @@
 #include <algorithm>
 
 #include "chorus/common/log.h"
-#include "chorus/solver/chordal.h"
 
 namespace chorus::solver_internal {
 
@@ -37,8 +36,9 @@ SolverStopReason FromLm(LmTermination t) {
 SolverStopReason RunGnc(const GncKernel& kernel, const GncOptions& gnc, double c2,
                         const std::vector<size_t>& candidates, PoseGraphProblem* problem,
                         LmRunner* lm, SolverSummary* summary, std::vector<double>* weights,
-                        PoseGraph* chordal_graph) {
+                        ChordalSystem* chordal) {
   std::vector<double> r2;
+  std::vector<Pose3> poses;
   problem->SquaredResiduals(&r2);
   double max_r2 = 0.0;
   for (size_t k : candidates) max_r2 = std::max(max_r2, r2[k]);
@@ -72,16 +72,16 @@ SolverStopReason RunGnc(const GncKernel& kernel, const GncOptions& gnc, double c
       problem->SetWeight(k, next[k]);
     }
     ++summary->gnc_iterations;
-    if (gnc.chordal_each_step && chordal_graph) {
+    if (gnc.chordal_each_step && chordal) {
       // The weighted problem's convex relaxation, solved globally, then LM from there: this
       // stands in for the certifiably optimal weighted solver of Yang et al. and keeps GNC off
-      // the local minima a purely warm-started path drifts into. Rejected measurements keep a
-      // negligible weight so that the relaxation stays connected.
-      for (size_t k = 0; k < weights->size(); ++k)
-        chordal_graph->measurements[k].weight = std::max((*weights)[k], 1e-12);
-      if (ChordalInitialize(chordal_graph).ok()) problem->SetPoses(*chordal_graph);
+      // the local minima a purely warm-started path drifts into.
+      if (chordal->Solve(ChordalWeights(*weights), &poses).ok()) problem->SetPoses(poses);
     }
-    const LmOutcome out = lm->Run(gnc.lm_iterations_per_step, /*warm_radius=*/true);
+    LmOutcome out;
+    out.termination = LmTermination::kConverged;
+    if (gnc.lm_iterations_per_step > 0)
+      out = lm->Run(gnc.lm_iterations_per_step, /*warm_radius=*/true);
     Log().debug("GNC it {}: mu {:.3g}, weights 1: {}, 0: {}, between: {}; LM {} its, cost {:.6g}",
                 it, mu, ones, zeros, candidates.size() - ones - zeros, out.iterations,
                 out.final_cost);
@@ -102,13 +102,13 @@ SolverStopReason RunGnc(const GncKernel& kernel, const GncOptions& gnc, double c
 }
 
 LmOutcome Refine(const GncKernel& kernel, const GncOptions& gnc, double c2,
-                 const std::vector<size_t>& candidates, const PoseGraph& graph,
+                 const std::vector<size_t>& candidates, ChordalSystem* chordal,
                  PoseGraphProblem* problem, LmRunner* lm, std::vector<double>* weights) {
   const bool tls = kernel.type() == RobustKernel::kTls;
   const int max_iterations = lm->max_iterations();
   LmOutcome out;
   std::vector<double> r2;
-  PoseGraph warm = graph;
+  std::vector<Pose3> fresh;
   for (int pass = 0; pass <= gnc.refinement_passes; ++pass) {
     for (size_t k : candidates) problem->SetWeight(k, (*weights)[k]);
     out = lm->Run(max_iterations);
@@ -117,10 +117,8 @@ LmOutcome Refine(const GncKernel& kernel, const GncOptions& gnc, double c2,
       // The same weighted problem from a fresh chordal start: GNC's warm-started path can end in
       // a local minimum (e.g. a trajectory wound the wrong way) that LM cannot leave.
       const double warm_cost = problem->Cost();
-      problem->GetPoses(&warm);
-      PoseGraph fresh = warm;
-      for (size_t k = 0; k < weights->size(); ++k) fresh.measurements[k].weight = (*weights)[k];
-      if (ChordalInitialize(&fresh).ok()) {
+      const std::vector<double> warm = problem->Parameters();
+      if (chordal->Solve(ChordalWeights(*weights), &fresh).ok()) {
         problem->SetPoses(fresh);
         const LmOutcome restart = lm->Run(max_iterations);
         if (restart.termination != LmTermination::kFailure &&
@@ -129,7 +127,7 @@ LmOutcome Refine(const GncKernel& kernel, const GncOptions& gnc, double c2,
                       pass, warm_cost, problem->Cost());
           out = restart;
         } else {
-          problem->SetPoses(warm);
+          problem->SetParameters(warm);
         }
       }
     }
@@ -146,6 +144,12 @@ LmOutcome Refine(const GncKernel& kernel, const GncOptions& gnc, double c2,
   }
   for (size_t k : candidates) problem->SetWeight(k, (*weights)[k]);
   return out;
+}
+
+std::vector<double> ChordalWeights(const std::vector<double>& weights) {
+  std::vector<double> w(weights.size());
+  for (size_t k = 0; k < w.size(); ++k) w[k] = std::max(weights[k], 1e-12);
+  return w;
 }
 
 }  // namespace chorus::solver_internal

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "ceres_problem.h"
+#include "chordal_system.h"
 #include "chorus/common/timer.h"
 #include "chorus/solver/pose_graph_solver.h"
 
@@ -39,22 +40,26 @@ SolverStopReason FromLm(LmTermination t);
 
 // The GNC loop over `candidates` (measurements that are not known inliers), starting from the
 // problem's current estimate: weights from the residuals, (with gnc.chordal_each_step) a
-// weighted chordal initialization of `chordal_graph` (a copy of the graph, used as scratch),
+// weighted chordal initialization from `chordal` (built over all measurements of the graph),
 // a few warm-started LM iterations, mu updated, until the TLS weights are binary and stable (at
 // mu >= 1), GM's mu reaches 1, or a limit. `weights` (all measurements) holds the final
 // weights; TLS weights are made binary.
 SolverStopReason RunGnc(const GncKernel& kernel, const GncOptions& gnc, double c2,
                         const std::vector<size_t>& candidates, PoseGraphProblem* problem,
                         LmRunner* lm, SolverSummary* summary, std::vector<double>* weights,
-                        PoseGraph* chordal_graph = nullptr);
+                        ChordalSystem* chordal);
 
 // Final solves with the GNC weights: LM to full tolerance warm-started, and (with
-// gnc.final_chordal_restart) also from a weighted chordal initialization of `graph` (whose
-// poses are only used as anchors), keeping the solution of lower cost; for TLS the candidates
+// gnc.final_chordal_restart) also from the weighted chordal initialization, keeping the
+// solution of lower cost; for TLS the candidates
 // are then re-classified by r2 <= c2 and the passes repeat while the inlier set changes.
 // Returns the last LM outcome.
 LmOutcome Refine(const GncKernel& kernel, const GncOptions& gnc, double c2,
-                 const std::vector<size_t>& candidates, const PoseGraph& graph,
+                 const std::vector<size_t>& candidates, ChordalSystem* chordal,
                  PoseGraphProblem* problem, LmRunner* lm, std::vector<double>* weights);
+
+// Weights for the chordal relaxation: rejected measurements keep a negligible weight so that a
+// part of the graph joined only by rejected measurements stays (weakly) attached to its anchor.
+std::vector<double> ChordalWeights(const std::vector<double>& weights);
 
 }  // namespace chorus::solver_internal

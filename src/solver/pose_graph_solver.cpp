@@ -81,7 +81,9 @@ bool GncOptions::IsValid(std::string* why) const {
     return Fail(why, "gnc.noise_bound_chi2 must be finite and >= 0 (0: use the probability)");
   if (!(mu_step > 1.0) || !std::isfinite(mu_step)) return Fail(why, "gnc.mu_step must be > 1");
   if (max_iterations < 1) return Fail(why, "gnc.max_iterations must be >= 1");
-  if (lm_iterations_per_step < 1) return Fail(why, "gnc.lm_iterations_per_step must be >= 1");
+  if (lm_iterations_per_step < 0) return Fail(why, "gnc.lm_iterations_per_step must be >= 0");
+  if (lm_iterations_per_step == 0 && !chordal_each_step)
+    return Fail(why, "gnc.lm_iterations_per_step = 0 needs gnc.chordal_each_step");
   if (max_least_squares_iterations < 1)
     return Fail(why, "gnc.max_least_squares_iterations must be >= 1");
   if (!(weight_tolerance > 0.0 && weight_tolerance < 0.5))
@@ -211,12 +213,13 @@ Result<SolveResult> SolvePoseGraph(const PoseGraph& input, const SolverOptions& 
         problem.SetPoses(graph);
         lm.ResetRadius();
       }
-      PoseGraph chordal_graph = graph;
+      solver_internal::ChordalSystem chordal(
+          graph, std::vector<bool>(graph.measurements.size(), true));
       s.stop_reason =
-          RunGnc(*kernel, options.gnc, c2, candidates, &problem, &lm, &s, &weights, &chordal_graph);
+          RunGnc(*kernel, options.gnc, c2, candidates, &problem, &lm, &s, &weights, &chordal);
       if (s.stop_reason != SolverStopReason::kNumericalFailure &&
           s.stop_reason != SolverStopReason::kTimeLimit) {
-        out = Refine(*kernel, options.gnc, c2, candidates, graph, &problem, &lm, &weights);
+        out = Refine(*kernel, options.gnc, c2, candidates, &chordal, &problem, &lm, &weights);
         if (out.termination != LmTermination::kConverged) s.stop_reason = FromLm(out.termination);
       }
     }
