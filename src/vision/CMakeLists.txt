@@ -9,6 +9,7 @@ chorus_add_library(vision
     vocabulary_io.cpp
     vocabulary_train.cpp
     dbow2_import.cpp
+    dbow2_export.cpp
     database.cpp
     camera.cpp
     stereo.cpp

@@ -1,6 +1,7 @@
 // `chorus vocab train IMAGE_DIR... -o VOCAB`: trains a BoW vocabulary on ORB features.
 // `chorus vocab import DBOW2_VOCAB -o VOCAB`: converts a DBoW2 YAML (.yml/.yml.gz) or text
 //   (ORBvoc.txt) vocabulary to Chorus's binary format.
+// `chorus vocab export VOCAB -o OUT.yml[.gz]|OUT.txt`: writes DBoW2's YAML or text format.
 // `chorus vocab info VOCAB`: describes a vocabulary (any supported format).
 #include <iostream>
 
@@ -91,16 +92,22 @@ std::function<int()> Setup(CLI::App& sub) {
   i->add_option("-o,--output", imp->output, "output vocabulary (Chorus binary)")->required();
   i->add_option("--json", imp->json, "write the summary as JSON");
 
+  auto exp = std::make_shared<ImportArgs>();
+  CLI::App* x = sub.add_subcommand("export", "Write a vocabulary in DBoW2's YAML (.yml/.yml.gz) or text (.txt) format");
+  x->add_option("VOCAB", exp->input, "vocabulary (any supported format)")->required();
+  x->add_option("-o,--output", exp->output, "OUT.yml, OUT.yml.gz or OUT.txt")->required();
+  x->add_option("--json", exp->json, "write the summary as JSON");
+
   auto info = std::make_shared<ImportArgs>();
   CLI::App* n = sub.add_subcommand("info", "Describe a vocabulary");
   n->add_option("VOCAB", info->input, "vocabulary (Chorus, DBoW2 YAML or text)")->required();
   n->add_option("--json", info->json, "write the summary as JSON");
 
-  return [train, imp, info, t, i, n]() -> int {
+  return [train, imp, exp, info, t, i, x]() -> int {
     if (t->parsed()) return RunTrain(*train);
-    const bool importing = i->parsed();
-    const std::string cmd = importing ? "vocab import" : "vocab info";
-    const ImportArgs& a = importing ? *imp : *info;
+    const bool importing = i->parsed(), exporting = x->parsed();
+    const std::string cmd = importing ? "vocab import" : exporting ? "vocab export" : "vocab info";
+    const ImportArgs& a = importing ? *imp : exporting ? *exp : *info;
     Timer timer;
     VocabularyFormat format;
     auto voc = Vocabulary::Load(a.input, &format);
@@ -108,8 +115,12 @@ std::function<int()> Setup(CLI::App& sub) {
     const double load_s = timer.ElapsedSeconds();
     std::cout << a.input << " (" << ToString(format) << ", loaded in " << load_s << " s): "
               << voc->Describe() << std::endl;
-    if (importing) {
-      if (Status st = voc->Save(a.output); !st.ok()) return Fail(cmd, st.ToString());
+    if (importing || exporting) {
+      const bool text = a.output.size() >= 4 && (a.output.ends_with(".txt") || a.output.ends_with(".txt.gz"));
+      const Status st = importing ? voc->Save(a.output)
+                        : text    ? voc->SaveDbow2Text(a.output)
+                                  : voc->SaveDbow2Yaml(a.output);
+      if (!st.ok()) return Fail(cmd, st.ToString());
       std::cout << "wrote " << a.output << std::endl;
     }
     nlohmann::json j = {{"input", a.input},        {"format", ToString(format)},
@@ -117,7 +128,7 @@ std::function<int()> Setup(CLI::App& sub) {
                         {"nodes", voc->num_nodes()}, {"words", voc->num_words()},
                         {"weighting", ToString(voc->weighting())},
                         {"load_time_s", load_s}};
-    if (importing) j["output"] = a.output;
+    if (importing || exporting) j["output"] = a.output;
     if (Status st = vision_cmd::WriteJson(j, a.json); !st.ok()) return Fail(cmd, st.ToString());
     return 0;
   };

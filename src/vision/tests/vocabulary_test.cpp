@@ -225,6 +225,20 @@ TEST(Vocabulary, ImportsDbow2TextAndYamlOfTheSameTree) {
   EXPECT_EQ(y->Transform(probe), 1u);  // node 3 is word 1 in the YAML
 }
 
+TEST(Vocabulary, ExportsToDbow2FormatsAndImportsBack) {
+  const Vocabulary v = SmallVocabulary();
+  const auto dir = ::chorus::testing::MakeTempDir("export");
+  for (const std::string name : {"v.yml.gz", "v.yml", "v.txt", "v.txt.gz"}) {
+    const std::string path = (dir / name).string();
+    const bool yaml = name.find(".yml") != std::string::npos;
+    ASSERT_TRUE((yaml ? v.SaveDbow2Yaml(path) : v.SaveDbow2Text(path)).ok()) << name;
+    VocabularyFormat f;
+    auto back = yaml ? Vocabulary::Load(path, &f) : Vocabulary::ImportDbow2Text(path);
+    ASSERT_TRUE(back.ok()) << name << ": " << back.status().ToString();
+    EXPECT_TRUE(*back == v) << name;
+  }
+}
+
 TEST(Vocabulary, HostileDbow2FilesFailWithLineNumbers) {
   const auto dir = ::chorus::testing::MakeTempDir("dbow2bad");
   const std::string d = "1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32";

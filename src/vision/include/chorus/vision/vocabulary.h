@@ -76,6 +76,11 @@ class Vocabulary {
   static Result<Vocabulary> FromBytes(std::span<const uint8_t> bytes, const std::string& source);
   std::vector<uint8_t> ToBytes() const;
   Status Save(const std::string& path) const;
+  // DBoW2's YAML (TemplatedVocabulary::save; gzip-compressed if `path` ends in .gz) and text
+  // (ORBvoc.txt) formats. The text format requires parents before children and words in node
+  // order (true of trained vocabularies); otherwise FailedPrecondition.
+  Status SaveDbow2Yaml(const std::string& path) const;
+  Status SaveDbow2Text(const std::string& path) const;
 
   // One node of a vocabulary tree as stored in files: DBoW2 numbering, root = 0 (not listed).
   struct NodeRecord {
