@@ -130,6 +130,13 @@ int main(int argc, char** argv) {
   VerificationOptions vo;
   Errors all;
   std::map<int, Errors> by_band;
+  struct Worst {
+    double rot_deg, trans_cm;
+    size_t i;
+    int k;
+    VerificationResult r;
+  };
+  std::vector<Worst> worst;
   for (size_t i = 0; i < kfs.size(); ++i) {
     for (int k = 1; k <= max_gap && i + k < kfs.size(); ++k) {
       auto res = VerifyKeyframes(kfs[i], kfs[i + k], vo);
@@ -137,6 +144,10 @@ int main(int argc, char** argv) {
       const Pose3 gt_ab = T_world_sensor[i].Inverse() * T_world_sensor[i + k];
       all.Add(*res, gt_ab);
       by_band[(k - 1) / 10].Add(*res, gt_ab);
+      if (res->verified()) {
+        worst.push_back({RotationDistance(res->T_a_b, gt_ab) * 180 / M_PI,
+                         TranslationDistance(res->T_a_b, gt_ab) * 100, i, k, std::move(*res)});
+      }
     }
   }
   PrintHeader();
@@ -144,6 +155,19 @@ int main(int argc, char** argv) {
     PrintRow("k = " + std::to_string(band * 10 + 1) + ".." + std::to_string(band * 10 + 10), e);
   }
   PrintRow("all k = 1.." + std::to_string(max_gap), all);
+  // The worst verified pairs, by rotation error then translation error.
+  std::sort(worst.begin(), worst.end(), [](const Worst& x, const Worst& y) {
+    return std::max(x.rot_deg, x.trans_cm) > std::max(y.rot_deg, y.trans_cm);
+  });
+  std::printf("\nWorst verified pairs (max of rotation error in deg and translation error in cm):\n\n");
+  std::printf("| pair (i, i + k) | rot err (deg) | trans err (cm) | matches | mono inliers | 3D in both | "
+              "stereo inliers | mono seed won | RMS residual (cm) |\n|---|---|---|---|---|---|---|---|---|\n");
+  for (size_t w = 0; w < std::min<size_t>(worst.size(), 5); ++w) {
+    const Worst& x = worst[w];
+    std::printf("| (%zu, %zu) | %.3f | %.2f | %d | %d | %d | %d | %s | %.2f |\n", x.i, x.i + x.k,
+                x.rot_deg, x.trans_cm, x.r.num_matches, x.r.mono_inliers, x.r.points_in_both,
+                x.r.stereo_inliers, x.r.mono_seed_won ? "yes" : "no", x.r.rms_residual_m * 100);
+  }
   if (!lcd_dir.empty()) {
     // Kimera-VIO's LCD test pairs: (match, query) = (0, 1) and (2, 3).
     const int64_t ts[4] = {1403715386762142976, 1403715288312143104, 1403715400762142976,

@@ -54,7 +54,15 @@ bool VerificationOptions::IsValid(std::string* why) const {
   if (!(stereo_threshold_m > 0 && stereo_threshold_per_m2 >= 0)) {
     return fail("stereo thresholds must be > 0 (absolute) and >= 0 (per m^2)");
   }
-  if (refine_iterations < 0 || refine_iterations > 20) return fail("refine_iterations in [0, 20]");
+  if (refine_iterations < 0 || refine_iterations > 50) return fail("refine_iterations in [0, 50]");
+  if (!(bearing_sigma_rad > 0 && bearing_sigma_rad < 1)) return fail("bearing_sigma_rad in (0, 1)");
+  if (!(depth_sigma_m > 0 && depth_sigma_per_m2 >= 0 && std::isfinite(depth_sigma_m) &&
+        std::isfinite(depth_sigma_per_m2))) {
+    return fail("depth_sigma_m must be > 0 and depth_sigma_per_m2 >= 0 (finite)");
+  }
+  if (!(refine_chi2_threshold > 0 && std::isfinite(refine_chi2_threshold))) {
+    return fail("refine_chi2_threshold must be > 0 and finite");
+  }
   return true;
 }
 
@@ -116,29 +124,80 @@ std::vector<int> Inliers(const Correspondences& c, const Eigen::Matrix3d& R,
   return in;
 }
 
-// Weighted Arun / Kabsch: argmin sum w_i |pa_i - (R pb_i + t)|^2, w_i = inv_threshold_i^2.
-void WeightedArun(const Correspondences& c, const std::vector<int>& idx, Eigen::Matrix3d* R,
-                  Eigen::Vector3d* t) {
-  double wsum = 0;
-  Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
-  for (int i : idx) {
-    const double w = c.inv_threshold[i] * c.inv_threshold[i];
-    ca += w * c.pa[i];
-    cb += w * c.pb[i];
-    wsum += w;
+// Anisotropic covariance of a 3D point (see VerificationOptions): sigma_lat^2 across the ray,
+// sigma_depth^2 along it.
+Eigen::Matrix3d PointCovariance(const Eigen::Vector3d& p, const VerificationOptions& o) {
+  const double range = p.norm();
+  const Eigen::Vector3d u = p / range;
+  const double lat = range * o.bearing_sigma_rad;
+  const double depth = o.depth_sigma_m + o.depth_sigma_per_m2 * p.z() * p.z();
+  return lat * lat * Eigen::Matrix3d::Identity() + (depth * depth - lat * lat) * u * u.transpose();
+}
+
+// Mahalanobis refinement of T_a_b = (R, t): residual e_i = pa_i - (R pb_i + t) with covariance
+// C_i = Sigma_a_i + R Sigma_b_i R^T, decoupled perturbation (t + dt, R Exp(dw)), Jacobian
+// [-I, R [pb_i]x]. Starts on the RANSAC inliers `seed` (Huber-weighted, so that a biased RANSAC
+// model is not trusted blindly), then re-selects inliers over all correspondences by squared
+// Mahalanobis distance < chi2_threshold. Returns the final inliers; `info` receives the
+// information matrix of the last inlier set and `chi2` its total chi-square.
+std::vector<int> RefineMahalanobis(const Correspondences& c, const std::vector<Eigen::Matrix3d>& Sa,
+                                   const std::vector<Eigen::Matrix3d>& Sb, const std::vector<int>& seed,
+                                   const VerificationOptions& o, Eigen::Matrix3d* R,
+                                   Eigen::Vector3d* t, Matrix6d* info, double* chi2) {
+  const size_t n = c.pa.size();
+  std::vector<Eigen::Matrix3d> W(n);
+  std::vector<double> d2(n);
+  auto evaluate = [&]() {
+    for (size_t i = 0; i < n; ++i) {
+      W[i] = (Sa[i] + *R * Sb[i] * R->transpose()).inverse();
+      const Eigen::Vector3d e = c.pa[i] - (*R * c.pb[i] + *t);
+      d2[i] = e.dot(W[i] * e);
+    }
+  };
+  auto select = [&]() {
+    std::vector<int> in;
+    for (size_t i = 0; i < n; ++i) {
+      if (d2[i] < o.refine_chi2_threshold) in.push_back(static_cast<int>(i));
+    }
+    return in;
+  };
+  auto normal_equations = [&](const std::vector<int>& idx, bool huber, Matrix6d* H, Vector6d* g) {
+    H->setZero();
+    g->setZero();
+    *chi2 = 0;
+    const double k = std::sqrt(o.refine_chi2_threshold);
+    for (int i : idx) {
+      Eigen::Matrix<double, 3, 6> J;
+      J.leftCols<3>() = -Eigen::Matrix3d::Identity();
+      J.rightCols<3>() = *R * Hat(c.pb[i]);
+      const Eigen::Vector3d e = c.pa[i] - (*R * c.pb[i] + *t);
+      const double d = std::sqrt(d2[i]);
+      const double w = huber && d > k ? k / d : 1.0;
+      *H += w * J.transpose() * W[i] * J;
+      *g += w * J.transpose() * W[i] * e;
+      *chi2 += d2[i];
+    }
+  };
+  evaluate();
+  std::vector<int> in = seed;
+  Matrix6d H;
+  Vector6d g;
+  for (int it = 0; it < o.refine_iterations; ++it) {
+    if (in.size() < 3) break;
+    normal_equations(in, it == 0, &H, &g);
+    const Vector6d step = H.ldlt().solve(-g);
+    if (!step.allFinite()) break;
+    *t += step.head<3>();
+    *R = ProjectToSO3(*R * SO3Exp(step.tail<3>()));
+    evaluate();
+    std::vector<int> next = select();
+    const bool converged = next == in && step.norm() < 1e-9;
+    in = std::move(next);
+    if (converged) break;
   }
-  ca /= wsum;
-  cb /= wsum;
-  Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
-  for (int i : idx) {
-    const double w = c.inv_threshold[i] * c.inv_threshold[i];
-    H += w * (c.pb[i] - cb) * (c.pa[i] - ca).transpose();
-  }
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(H, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
-  D(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0 ? -1.0 : 1.0;
-  *R = svd.matrixV() * D * svd.matrixU().transpose();
-  *t = ca - *R * cb;
+  if (o.refine_iterations == 0) in = select();
+  normal_equations(in, false, info, &g);
+  return in;
 }
 
 // Best translation for a known rotation: each correspondence proposes t_i = pa_i - R pb_i; the
@@ -263,45 +322,31 @@ Result<VerificationResult> VerifyKeyframes(const Keyframe& a, const Keyframe& b,
     }
   }
   if (best.size() < 3) return done(VerificationStatus::kStereoFailed, "");
-  // 3. Refinement: weighted Arun on the inliers, re-selecting inliers each pass.
-  for (int it = 0; it < o.refine_iterations; ++it) {
-    Eigen::Matrix3d R2;
-    Eigen::Vector3d t2;
-    WeightedArun(c, best, &R2, &t2);
-    std::vector<int> in = Inliers(c, R2, t2);
-    if (in.size() < best.size()) break;  // refinement must not lose support
-    R = R2;
-    t = t2;
-    const bool same = in == best;
-    best = std::move(in);
-    if (same) break;
+  // 3. Mahalanobis refinement under the anisotropic point-noise model; covariance from its
+  // information matrix, inflated by the observed chi-square per degree of freedom when the
+  // points are noisier than the model assumes.
+  std::vector<Eigen::Matrix3d> Sa(c.pa.size()), Sb(c.pa.size());
+  for (size_t i = 0; i < c.pa.size(); ++i) {
+    Sa[i] = PointCovariance(c.pa[i], o);
+    Sb[i] = PointCovariance(c.pb[i], o);
   }
+  Matrix6d info;
+  double chi2 = 0;
+  best = RefineMahalanobis(c, Sa, Sb, best, o, &R, &t, &info, &chi2);
   r.stereo_inliers = static_cast<int>(best.size());
   if (r.stereo_inliers < o.min_stereo_inliers) return done(VerificationStatus::kTooFewStereoInliers, "");
   r.T_a_b = Pose3(ProjectToSO3(R), t);
   r.metric = true;
-  // Covariance: residual r_i = pa - (R pb + t) with the decoupled perturbation (t + dt,
-  // R Exp(dw)) has Jacobian [-I, R [pb]x]; each residual ~ N(0, (thr_i / 3)^2 I), inflated by
-  // the observed chi-square per degree of freedom when the points are noisier than assumed.
-  Matrix6d info = Matrix6d::Zero();
-  double chi2 = 0, sq = 0;
-  for (int i : best) {
-    Eigen::Matrix<double, 3, 6> J;
-    J.leftCols<3>() = -Eigen::Matrix3d::Identity();
-    J.rightCols<3>() = R * Hat(c.pb[i]);
-    const double sigma = 1.0 / (3.0 * c.inv_threshold[i]);
-    info += J.transpose() * J / (sigma * sigma);
-    const Eigen::Vector3d e = c.pa[i] - (R * c.pb[i] + t);
-    chi2 += e.squaredNorm() / (sigma * sigma);
-    sq += e.squaredNorm();
-  }
+  double sq = 0;
+  for (int i : best) sq += (c.pa[i] - (R * c.pb[i] + t)).squaredNorm();
   const double dof = std::max(1.0, 3.0 * best.size() - 6.0);
   r.rms_residual_m = std::sqrt(sq / best.size());
+  r.chi2_per_dof = chi2 / dof;
   const Eigen::JacobiSVD<Matrix6d> svd(info);
   if (svd.singularValues()(5) < 1e-12 * svd.singularValues()(0)) {
     return done(VerificationStatus::kStereoFailed, "degenerate inlier geometry (collinear points)");
   }
-  r.covariance = info.inverse() * std::max(1.0, chi2 / dof);
+  r.covariance = info.inverse() * std::max(1.0, r.chi2_per_dof);
   for (int i : best) r.inliers.push_back(mono_matches[c.match[i]]);
   return done(VerificationStatus::kVerified, "");
 }

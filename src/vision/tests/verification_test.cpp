@@ -42,6 +42,34 @@ TEST(Verification, RecoversSyntheticRelativePose) {
   EXPECT_FALSE(r->BriefReport().empty());
 }
 
+// Stereo depth noise is large (here 5% of depth, up to 40 cm) but bearings are precise: the
+// Mahalanobis refinement must take the rotation from the bearings, not from the depths.
+TEST(Verification, LargeDepthNoiseDoesNotBiasTheRotation) {
+  std::mt19937_64 rng(11);
+  SyntheticOptions so;
+  so.depth_noise_rel = 0.05;
+  const Pose3 T_a_b(Eigen::Quaterniond(Eigen::AngleAxisd(20 * kDeg, Eigen::Vector3d(0.1, 1, 0).normalized())),
+                    Eigen::Vector3d(0.3, 0.0, 0.2));
+  const auto pair = MakePair(rng, T_a_b, so);
+  VerificationOptions o;
+  o.depth_sigma_per_m2 = 0.01;  // ~5% at 5 m
+  auto r = VerifyKeyframes(pair.a, pair.b, o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_TRUE(r->verified()) << r->BriefReport();
+  EXPECT_LT(RotationDistance(r->T_a_b, T_a_b), 0.1 * kDeg);
+  EXPECT_LT(TranslationDistance(r->T_a_b, T_a_b), 0.05);
+  EXPECT_GT(r->stereo_inliers, 200);
+  // Without refinement (the RANSAC model on isotropic thresholds) the rotation is worse.
+  o.refine_iterations = 0;
+  auto raw = VerifyKeyframes(pair.a, pair.b, o);
+  ASSERT_TRUE(raw.ok() && raw->verified());
+  EXPECT_GT(RotationDistance(raw->T_a_b, T_a_b), RotationDistance(r->T_a_b, T_a_b));
+  std::string why;
+  o.bearing_sigma_rad = 0;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("bearing_sigma_rad"), std::string::npos);
+}
+
 TEST(Verification, IsDeterministic) {
   std::mt19937_64 rng(7);
   const auto pair = MakePair(rng, Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.5, 0, 0)));
@@ -147,8 +175,9 @@ TEST(Verification, EurocLoopClosurePairsMatchGroundTruth) {
     ASSERT_TRUE(r->verified()) << r->BriefReport();
     const Pose3 gt_ab = T_world_sensor[2 * p].Inverse() * T_world_sensor[2 * p + 1];
     EXPECT_GT(RotationAngle(gt_ab.R()), 10 * kDeg);  // a real viewpoint change
-    EXPECT_LT(RotationDistance(r->T_a_b, gt_ab), 1.0 * kDeg) << "pair " << p;
-    EXPECT_LT(TranslationDistance(r->T_a_b, gt_ab), 0.06) << "pair " << p;
+    // The must-show bounds of issue 5 (measured: 0.35 / 0.15 deg, 1.3 / 0.3 cm).
+    EXPECT_LT(RotationDistance(r->T_a_b, gt_ab), 0.5 * kDeg) << "pair " << p;
+    EXPECT_LT(TranslationDistance(r->T_a_b, gt_ab), 0.03) << "pair " << p;
   }
 }
 

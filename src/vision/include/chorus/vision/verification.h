@@ -4,7 +4,9 @@
 // to reject outlier matches and get the rotation, then stereo RANSAC on the 3D points of the mono
 // inliers: Arun's 3-point method, with the mono rotation as an extra seed hypothesis
 // (translation by 1-point consensus given that rotation). The winning hypothesis is refined by
-// weighted least squares on its inliers; its covariance comes from the point residuals.
+// Gauss-Newton on the Mahalanobis distances of its inliers under an anisotropic point-noise
+// model (precise across the viewing ray, depth noise growing with z^2 along it), which also
+// gives the covariance.
 //
 // Works on keyframes only (bearings, 3D points, descriptors), never on images: the keyframe-level
 // simulator and peers' keyframes go through the same code.
@@ -47,8 +49,19 @@ struct VerificationOptions {
   // Also try the mono rotation with 1-point translation consensus (Kimera's 1-point stereo
   // RANSAC) and keep whichever hypothesis has more inliers.
   bool seed_with_mono_rotation = true;
-  // Reweighted refinement passes on the inliers after RANSAC.
-  int refine_iterations = 3;
+  // Refinement and covariance use an anisotropic model of 3D-point noise: across the viewing
+  // ray a point is as precise as its bearing (sigma = range * bearing_sigma_rad), along the ray
+  // as its depth (sigma = depth_sigma_m + depth_sigma_per_m2 * z^2: stereo depth noise grows
+  // with z^2, sigma_disparity / (f * baseline) per m^2). Stereo defaults: ~1 px at f = 460 and
+  // 0.3 px of disparity over EuRoC's 11 cm baseline. Rotation is thus fixed by the precise
+  // bearings, not by the depths that dominate an isotropic point-to-point fit.
+  double bearing_sigma_rad = 0.002;
+  double depth_sigma_m = 0.005;
+  double depth_sigma_per_m2 = 0.006;
+  // Gauss-Newton iterations of the Mahalanobis refinement (0: keep the RANSAC model).
+  int refine_iterations = 10;
+  // Final inliers: squared Mahalanobis distance (3 dof) below this (99%: 11.34).
+  double refine_chi2_threshold = 11.34;
   // RANSAC seeds are fixed (opengv's non-random seed): verification is deterministic.
 
   bool IsValid(std::string* why) const;
@@ -75,7 +88,8 @@ struct VerificationResult {
   // kMonoThenStereo; for kMonoOnly the translation is a unit direction.
   Pose3 T_a_b;
   bool metric = false;
-  // Covariance of T_a_b, [translation; rotation] (Chorus's ordering), from the stereo inliers.
+  // Covariance of T_a_b, [translation; rotation] (Chorus's ordering), from the stereo inliers'
+  // noise model, inflated by the observed chi-square per degree of freedom when larger than 1.
   Matrix6d covariance = Matrix6d::Identity();
   int num_matches = 0;
   int mono_inliers = 0;
@@ -83,6 +97,7 @@ struct VerificationResult {
   int stereo_inliers = 0;
   bool mono_seed_won = false; // the mono-rotation hypothesis beat Arun's
   double rms_residual_m = 0;  // stereo inlier residual RMS after refinement
+  double chi2_per_dof = 0;    // Mahalanobis chi-square of the inliers per degree of freedom
   std::vector<FeatureMatch> inliers;  // final inlier matches
   double time_s = 0;
 
