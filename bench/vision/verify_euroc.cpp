@@ -1,6 +1,7 @@
 // Geometric verification against ground truth on EuRoC stereo frames.
 //
 //   vision_verify_euroc EUROC_ROOT GT_TUM [--max-gap K] [--vocab VOCAB] [--lcd DIR]
+//                       [--refine-iterations N]
 //
 // Builds a stereo keyframe for every frame, verifies every pair (i, i + k), k = 1..K, and compares
 // T_a_b with the ground-truth relative pose of the rectified left cameras (body poses from the TUM
@@ -84,15 +85,29 @@ void PrintHeader() {
 
 int main(int argc, char** argv) {
   if (argc < 3) {
-    std::fprintf(stderr, "usage: %s EUROC_ROOT GT_TUM [--max-gap K] [--vocab V] [--lcd DIR]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s EUROC_ROOT GT_TUM [--max-gap K] [--vocab V] [--lcd DIR] [--refine-iterations N]\n", argv[0]);
     return 2;
   }
   int max_gap = 30;
   std::string vocab_path, lcd_dir;
-  for (int i = 3; i + 1 < argc; i += 2) {
-    if (!std::strcmp(argv[i], "--max-gap")) max_gap = std::atoi(argv[i + 1]);
-    if (!std::strcmp(argv[i], "--vocab")) vocab_path = argv[i + 1];
-    if (!std::strcmp(argv[i], "--lcd")) lcd_dir = argv[i + 1];
+  VerificationOptions vo;
+  for (int i = 3; i < argc; i += 2) {
+    if (i + 1 >= argc) return std::fprintf(stderr, "%s: %s needs a value\n", argv[0], argv[i]), 2;
+    if (!std::strcmp(argv[i], "--max-gap")) {
+      max_gap = std::atoi(argv[i + 1]);
+    } else if (!std::strcmp(argv[i], "--refine-iterations")) {
+      vo.refine_iterations = std::atoi(argv[i + 1]);
+    } else if (!std::strcmp(argv[i], "--vocab")) {
+      vocab_path = argv[i + 1];
+    } else if (!std::strcmp(argv[i], "--lcd")) {
+      lcd_dir = argv[i + 1];
+    } else {
+      return std::fprintf(stderr, "%s: unknown option %s\n", argv[0], argv[i]), 2;
+    }
+  }
+  std::string why;
+  if (max_gap < 1 || !vo.IsValid(&why)) {
+    return std::fprintf(stderr, "%s: bad options (--max-gap >= 1) %s\n", argv[0], why.c_str()), 2;
   }
   auto seq = ReadEurocStereo(argv[1]);
   if (!seq.ok()) return std::fprintf(stderr, "%s\n", seq.status().ToString().c_str()), 1;
@@ -127,7 +142,6 @@ int main(int argc, char** argv) {
   std::printf("%zu stereo keyframes, median %.0f 3D points each (rectified baseline %.4f m, fx %.1f)\n\n",
               kfs.size(), Percentile(points, 0.5), builder->rectifier().baseline_m(),
               builder->rectifier().rectified_camera().fx);
-  VerificationOptions vo;
   Errors all;
   std::map<int, Errors> by_band;
   struct Worst {

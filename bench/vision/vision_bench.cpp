@@ -2,6 +2,7 @@
 // ../shared/data: ORB extraction, rectification, stereo matching, BoW transform, database query
 // at 10k entries, descriptor matching, one geometric verification, keyframe codec, vocabulary
 // loading. The vocabulary is trained once at start-up (k = 10, L = 5 on the 95 EuRoC frames).
+// CPU times are process CPU times (MeasureProcessCPUTime): they include OpenCV's worker threads.
 #include <benchmark/benchmark.h>
 
 #include <cstdio>
@@ -97,7 +98,7 @@ void BM_OrbExtract(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(orb->Extract(F().left_rect));
   state.SetLabel(o.cell_size_px ? "1000 features, 64 px bucketing" : "1000 features, plain OpenCV ORB");
 }
-BENCHMARK(BM_OrbExtract)->Arg(64)->Arg(0)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_OrbExtract)->Arg(64)->Arg(0)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 void BM_Rectify(benchmark::State& state) {
   REQUIRE_FIXTURE(state);
@@ -105,7 +106,7 @@ void BM_Rectify(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(F().builder->rectifier().Rectify(F().left_raw, F().right_raw, &l, &r));
   state.SetLabel("752x480 pair");
 }
-BENCHMARK(BM_Rectify)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Rectify)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 void BM_StereoMatch(benchmark::State& state) {
   REQUIRE_FIXTURE(state);
@@ -119,7 +120,7 @@ void BM_StereoMatch(benchmark::State& state) {
   }
   state.SetLabel(std::to_string(s.matched) + " of 1000 features get a 3D point");
 }
-BENCHMARK(BM_StereoMatch)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_StereoMatch)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 void BM_StereoKeyframe(benchmark::State& state) {
   REQUIRE_FIXTURE(state);
@@ -129,15 +130,17 @@ void BM_StereoKeyframe(benchmark::State& state) {
   }
   state.SetLabel("rectify + ORB + stereo + BoW");
 }
-BENCHMARK(BM_StereoKeyframe)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_StereoKeyframe)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 void BM_BowTransform(benchmark::State& state) {
   REQUIRE_FIXTURE(state);
   FeatureVector fv;
-  for (auto _ : state) benchmark::DoNotOptimize(F().voc->Transform(F().kfs[0].descriptors, &fv, 2));
-  state.SetLabel("1000 descriptors, k=10 L=5 (" + std::to_string(F().voc->num_words()) + " words), with direct index");
+  const int level = F().voc->DefaultDirectIndexLevel();
+  for (auto _ : state) benchmark::DoNotOptimize(F().voc->Transform(F().kfs[0].descriptors, &fv, level));
+  state.SetLabel("1000 descriptors, k=10 L=5 (" + std::to_string(F().voc->num_words()) +
+                 " words), with direct index (level " + std::to_string(level) + ")");
 }
-BENCHMARK(BM_BowTransform)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BowTransform)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 void BM_DatabaseQuery(benchmark::State& state) {
   REQUIRE_FIXTURE(state);
@@ -147,7 +150,7 @@ void BM_DatabaseQuery(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(db.Query(F().kfs[1].bow, 50));
   state.SetLabel(std::to_string(n) + " entries, top 50");
 }
-BENCHMARK(BM_DatabaseQuery)->Arg(1000)->Arg(10000)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DatabaseQuery)->Arg(1000)->Arg(10000)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 void BM_Match(benchmark::State& state) {
   REQUIRE_FIXTURE(state);
@@ -155,10 +158,11 @@ void BM_Match(benchmark::State& state) {
   o.use_direct_index = state.range(0) != 0;
   size_t n = 0;
   for (auto _ : state) n = MatchKeyframes(F().lcd_a, F().lcd_b, o)->size();
-  state.SetLabel(std::string(o.use_direct_index ? "direct index (level 2)" : "brute force") +
+  const std::string di = "direct index (level " + std::to_string(F().voc->DefaultDirectIndexLevel()) + ")";
+  state.SetLabel((o.use_direct_index ? di : std::string("brute force")) +
                  ", " + std::to_string(n) + " matches");
 }
-BENCHMARK(BM_Match)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Match)->Arg(1)->Arg(0)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 void BM_Verify(benchmark::State& state) {
   REQUIRE_FIXTURE(state);
@@ -169,7 +173,7 @@ void BM_Verify(benchmark::State& state) {
   for (auto _ : state) r = *VerifyKeyframes(a, b, VerificationOptions{});
   state.SetLabel(std::string(which == 0 ? "true loop closure: " : "unrelated views: ") + r.BriefReport());
 }
-BENCHMARK(BM_Verify)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Verify)->Arg(0)->Arg(1)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 void BM_KeyframeEncode(benchmark::State& state) {
   REQUIRE_FIXTURE(state);
@@ -177,14 +181,14 @@ void BM_KeyframeEncode(benchmark::State& state) {
   for (auto _ : state) bytes = EncodeKeyframe(F().kfs[0]).size();
   state.SetLabel(std::to_string(bytes) + " bytes");
 }
-BENCHMARK(BM_KeyframeEncode)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_KeyframeEncode)->MeasureProcessCPUTime()->Unit(benchmark::kMicrosecond);
 
 void BM_KeyframeDecode(benchmark::State& state) {
   REQUIRE_FIXTURE(state);
   const std::vector<uint8_t> bytes = EncodeKeyframe(F().kfs[0]);
   for (auto _ : state) benchmark::DoNotOptimize(DecodeKeyframe(bytes, "bench"));
 }
-BENCHMARK(BM_KeyframeDecode)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_KeyframeDecode)->MeasureProcessCPUTime()->Unit(benchmark::kMicrosecond);
 
 void BM_VocabularyLoad(benchmark::State& state) {
   REQUIRE_FIXTURE(state);
@@ -195,7 +199,7 @@ void BM_VocabularyLoad(benchmark::State& state) {
   state.SetLabel(std::string(chorus ? "Chorus binary" : "DBoW2 .yml.gz (Kimera small)") + ", " +
                  std::to_string(words) + " words");
 }
-BENCHMARK(BM_VocabularyLoad)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_VocabularyLoad)->Arg(0)->Arg(1)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
