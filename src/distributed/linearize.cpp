@@ -1,6 +1,6 @@
 #include "linearize.h"
 
-#include "../solver/between_residual.h"
+#include "chorus/solver/between_residual.h"
 
 namespace chorus::distributed {
 

@@ -1,8 +1,8 @@
-#include "between_residual.h"
+#include "chorus/solver/between_residual.h"
 
 #include <cmath>
 
-namespace chorus::solver_internal {
+namespace chorus {
 
 Eigen::Matrix3d SO3RightJacobianInverse(const Eigen::Vector3d& phi) {
   const double theta2 = phi.squaredNorm();
@@ -54,4 +54,4 @@ void BetweenResidual(const Eigen::Quaterniond& q_z_inv, const Eigen::Vector3d& t
   }
 }
 
-}  // namespace chorus::solver_internal
+}  // namespace chorus

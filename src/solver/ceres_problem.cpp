@@ -7,7 +7,7 @@
 
 #include <ceres/ceres.h>
 
-#include "between_residual.h"
+#include "chorus/solver/between_residual.h"
 #include "chorus/common/check.h"
 #include "chorus/common/log.h"
 
@@ -175,12 +175,29 @@ struct PoseGraphProblem::Impl {
   static ceres::Problem::Options MakeProblemOptions() {
     ceres::Problem::Options o;
     o.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    o.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+    o.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    o.enable_fast_removal = true;  // measurements of weight 0 leave the problem
     return o;
+  }
+  // Adds or removes measurement k's residual block so that exactly those of weight > 0 are in
+  // the problem: a rejected measurement adds nothing to the cost, and left in it would still
+  // join its poses in the sparsity pattern (outliers joining far-apart poses fill the
+  // factorization).
+  void SyncResidualBlock(size_t k) {
+    const bool want = costs[k]->weight() > 0.0;
+    if (want && !residual_ids[k]) {
+      residual_ids[k] = problem.AddResidualBlock(costs[k], nullptr, blocks[ends[k].first].data(),
+                                                 blocks[ends[k].second].data());
+    } else if (!want && residual_ids[k]) {
+      problem.RemoveResidualBlock(residual_ids[k]);
+      residual_ids[k] = nullptr;
+    }
   }
 
   std::unique_ptr<ceres::Manifold> manifold;
+  std::vector<std::unique_ptr<BetweenCost>> owned_costs;  // outlive `problem`
   ceres::Problem problem;
+  std::vector<ceres::ResidualBlockId> residual_ids;  // per measurement; nullptr: weight 0
   std::vector<GlobalPoseId> ids;               // pose ids in the problem, id order
   std::unordered_map<GlobalPoseId, size_t> index;
   std::vector<PoseBlock> blocks;               // parameters, parallel to ids
@@ -211,11 +228,11 @@ PoseGraphProblem::PoseGraphProblem(const PoseGraph& graph) : impl_(std::make_uni
   for (size_t i = 0; i < d.ids.size(); ++i)
     if (used[i]) d.problem.AddParameterBlock(d.blocks[i].data(), kAmbient, d.manifold.get());
   d.costs.reserve(graph.measurements.size());
+  d.residual_ids.assign(graph.measurements.size(), nullptr);
   for (size_t k = 0; k < graph.measurements.size(); ++k) {
-    auto* cost = new BetweenCost(graph.measurements[k]);
-    d.costs.push_back(cost);
-    d.problem.AddResidualBlock(cost, nullptr, d.blocks[d.ends[k].first].data(),
-                               d.blocks[d.ends[k].second].data());
+    d.owned_costs.push_back(std::make_unique<BetweenCost>(graph.measurements[k]));
+    d.costs.push_back(d.owned_costs.back().get());
+    d.SyncResidualBlock(k);
   }
   d.anchors = GaugeAnchors(graph);
   std::vector<bool> constant(d.ids.size(), false);
@@ -236,6 +253,7 @@ const std::vector<GlobalPoseId>& PoseGraphProblem::anchors() const { return impl
 void PoseGraphProblem::SetWeight(size_t k, double w) {
   CHORUS_CHECK(k < impl_->costs.size() && w >= 0.0 && w <= 1.0);
   impl_->costs[k]->set_weight(w);
+  impl_->SyncResidualBlock(k);
 }
 double PoseGraphProblem::weight(size_t k) const { return impl_->costs.at(k)->weight(); }
 
@@ -264,6 +282,15 @@ void PoseGraphProblem::GetPoses(PoseGraph* graph) const {
   for (size_t i = 0; i < d.ids.size(); ++i) {
     const PoseBlock& x = d.blocks[i];
     graph->pose(d.ids[i]) = Pose3(QuatOf(x.data()), Eigen::Vector3d(x[0], x[1], x[2]));
+  }
+}
+
+void PoseGraphProblem::GetPoses(std::vector<Pose3>* poses) const {
+  const Impl& d = *impl_;
+  poses->resize(d.ids.size());
+  for (size_t i = 0; i < d.ids.size(); ++i) {
+    const PoseBlock& x = d.blocks[i];
+    (*poses)[i] = Pose3(QuatOf(x.data()), Eigen::Vector3d(x[0], x[1], x[2]));
   }
 }
 

@@ -62,6 +62,8 @@ class PoseGraphProblem {
   void SetPoses(const std::vector<Pose3>& poses);
   // Writes the current estimate into graph->poses (poses not in the problem are untouched).
   void GetPoses(PoseGraph* graph) const;
+  // The current estimate of every pose in id order.
+  void GetPoses(std::vector<Pose3>* poses) const;
   // The raw parameter values, to restore an estimate exactly.
   std::vector<double> Parameters() const;
   void SetParameters(const std::vector<double>& values);

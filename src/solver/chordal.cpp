@@ -30,7 +30,7 @@ Status ChordalInitialize(PoseGraph* graph, const ChordalOptions& options,
   }
   solver_internal::ChordalSystem system(*graph, participating);
   std::vector<Pose3> poses;
-  CHORUS_RETURN_IF_ERROR(system.Solve(weights, &poses));
+  CHORUS_RETURN_IF_ERROR(system.Solve(weights, nullptr, &poses));
   size_t p = 0;
   for (auto& [id, node] : graph->poses) node.T_world_body = poses[p++];
   if (summary) {

@@ -3,13 +3,13 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <numeric>
 #include <unordered_map>
-#include <unordered_set>
 
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 
-#include "gauge.h"
+#include "chorus/common/check.h"
 
 namespace chorus::solver_internal {
 namespace {
@@ -33,14 +33,21 @@ using SpMat = Eigen::SparseMatrix<double>;
 
 struct ChordalSystem::Impl {
   const PoseGraph* graph = nullptr;
-  std::vector<GlobalPoseId> ids;       // every pose, id order
-  std::vector<int> unknown_of;         // per pose in `ids`: unknown index or -1 (anchor)
-  std::vector<int> free_pose;          // per unknown: index into `ids`
+  std::vector<bool> participating;
+  std::vector<GlobalPoseId> ids;                  // every pose, id order
+  std::unordered_map<GlobalPoseId, int> index;    // into ids
+  std::vector<std::pair<int, int>> ends;          // per measurement: indices into ids
+  std::vector<bool> is_fixed;                     // per pose in ids
+
+  // The structure of the current set of measurements taking part (`active`).
+  std::vector<bool> active;
+  bool built = false;
+  std::vector<int> unknown_of;  // per pose in `ids`: unknown index or -1 (anchor)
+  std::vector<int> free_pose;   // per unknown: index into `ids`
   size_t num_anchors = 0;
   std::vector<Edge> edges;
-  SpMat pattern;                       // 3n x 3n, every block that can be non-zero
-  Eigen::SimplicialLDLT<SpMat> ldlt;   // symbolic factorization of `pattern`
-  bool analyzed = false;
+  SpMat pattern;                      // 3n x 3n, every block that can be non-zero
+  Eigen::SimplicialLDLT<SpMat> ldlt;  // symbolic factorization of `pattern`
 
   // Offset of entry (row, col) in pattern's value array.
   int Offset(int row, int col) const {
@@ -57,42 +64,48 @@ struct ChordalSystem::Impl {
   std::array<int, 3> BlockOffsets(int bi, int bj) const {
     return {Offset(3 * bi, 3 * bj), Offset(3 * bi, 3 * bj + 1), Offset(3 * bi, 3 * bj + 2)};
   }
+  void Build();
 };
 
-ChordalSystem::ChordalSystem(const PoseGraph& graph, const std::vector<bool>& participating)
-    : impl_(std::make_unique<Impl>()) {
-  Impl& d = *impl_;
-  d.graph = &graph;
-  PoseGraph active;  // structure only, for the gauge
-  active.poses = graph.poses;
-  active.fixed = graph.fixed;
-  for (size_t k = 0; k < graph.measurements.size(); ++k)
-    if (participating[k]) active.measurements.push_back(graph.measurements[k]);
-  const std::vector<GlobalPoseId> anchor_list = GaugeAnchors(active);
-  const std::unordered_set<GlobalPoseId> anchors(anchor_list.begin(), anchor_list.end());
-  d.num_anchors = anchors.size();
-  std::unordered_map<GlobalPoseId, int> unknown;
-  for (const auto& [id, node] : graph.poses) {
-    int u = -1;
-    if (!anchors.count(id)) {
-      u = static_cast<int>(d.free_pose.size());
-      d.free_pose.push_back(static_cast<int>(d.ids.size()));
-      unknown[id] = u;
-    }
-    d.unknown_of.push_back(u);
-    d.ids.push_back(id);
-  }
-  auto index_of = [&](const GlobalPoseId& id) {
-    auto it = unknown.find(id);
-    return it == unknown.end() ? -1 : it->second;
+// Components over the active measurements (union-find keeping the smallest index as root),
+// anchors, unknowns, pattern and its symbolic factorization.
+void ChordalSystem::Impl::Build() {
+  const size_t np = ids.size();
+  std::vector<size_t> parent(np);
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](size_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
   };
-  const int n = static_cast<int>(d.free_pose.size());
+  for (size_t k = 0; k < ends.size(); ++k) {
+    if (!active[k]) continue;
+    size_t a = find(ends[k].first), b = find(ends[k].second);
+    if (a == b) continue;
+    if (b < a) std::swap(a, b);
+    parent[b] = a;
+  }
+  std::vector<bool> has_fixed(np, false);
+  for (size_t p = 0; p < np; ++p)
+    if (is_fixed[p]) has_fixed[find(p)] = true;
+  unknown_of.assign(np, -1);
+  free_pose.clear();
+  num_anchors = 0;
+  for (size_t p = 0; p < np; ++p) {
+    const bool anchor = is_fixed[p] || (find(p) == p && !has_fixed[p]);
+    if (anchor) {
+      ++num_anchors;
+      continue;
+    }
+    unknown_of[p] = static_cast<int>(free_pose.size());
+    free_pose.push_back(static_cast<int>(p));
+  }
+  const int n = static_cast<int>(free_pose.size());
+  edges.clear();
   std::vector<Eigen::Triplet<double>> trip;
-  for (size_t k = 0; k < graph.measurements.size(); ++k) {
-    if (!participating[k]) continue;
-    const Measurement& m = graph.measurements[k];
-    Edge e{&m, k, index_of(m.from), index_of(m.to)};
-    d.edges.push_back(e);
+  for (size_t k = 0; k < ends.size(); ++k) {
+    if (!active[k]) continue;
+    Edge e{&graph->measurements[k], k, unknown_of[ends[k].first], unknown_of[ends[k].second]};
+    edges.push_back(e);
     for (int a : {e.i, e.j})
       for (int b : {e.i, e.j})
         if (a >= 0 && b >= 0)
@@ -101,17 +114,34 @@ ChordalSystem::ChordalSystem(const PoseGraph& graph, const std::vector<bool>& pa
   }
   for (int u = 0; u < n; ++u)
     for (int r = 0; r < 3; ++r) trip.emplace_back(3 * u + r, 3 * u + r, 1.0);
-  d.pattern.resize(3 * n, 3 * n);
-  d.pattern.setFromTriplets(trip.begin(), trip.end());
-  d.pattern.makeCompressed();
-  for (Edge& e : d.edges) {
-    if (e.i >= 0) e.off[kII] = d.BlockOffsets(e.i, e.i);
-    if (e.j >= 0) e.off[kJJ] = d.BlockOffsets(e.j, e.j);
+  pattern.resize(3 * n, 3 * n);
+  pattern.setFromTriplets(trip.begin(), trip.end());
+  pattern.makeCompressed();
+  for (Edge& e : edges) {
+    if (e.i >= 0) e.off[kII] = BlockOffsets(e.i, e.i);
+    if (e.j >= 0) e.off[kJJ] = BlockOffsets(e.j, e.j);
     if (e.i >= 0 && e.j >= 0) {
-      e.off[kIJ] = d.BlockOffsets(e.i, e.j);
-      e.off[kJI] = d.BlockOffsets(e.j, e.i);
+      e.off[kIJ] = BlockOffsets(e.i, e.j);
+      e.off[kJI] = BlockOffsets(e.j, e.i);
     }
   }
+  if (n > 0) ldlt.analyzePattern(pattern);
+  built = true;
+}
+
+ChordalSystem::ChordalSystem(const PoseGraph& graph, const std::vector<bool>& participating)
+    : impl_(std::make_unique<Impl>()) {
+  CHORUS_CHECK(participating.size() == graph.measurements.size());
+  Impl& d = *impl_;
+  d.graph = &graph;
+  d.participating = participating;
+  for (const auto& [id, node] : graph.poses) {
+    d.index[id] = static_cast<int>(d.ids.size());
+    d.ids.push_back(id);
+    d.is_fixed.push_back(graph.fixed.count(id) > 0);
+  }
+  for (const Measurement& m : graph.measurements)
+    d.ends.emplace_back(d.index.at(m.from), d.index.at(m.to));
 }
 
 ChordalSystem::~ChordalSystem() = default;
@@ -120,18 +150,25 @@ size_t ChordalSystem::num_free_poses() const { return impl_->free_pose.size(); }
 size_t ChordalSystem::num_anchors() const { return impl_->num_anchors; }
 size_t ChordalSystem::num_participating() const { return impl_->edges.size(); }
 
-Status ChordalSystem::Solve(const std::vector<double>& weights, std::vector<Pose3>* poses) {
+Status ChordalSystem::Solve(const std::vector<double>& weights,
+                            const std::vector<Pose3>* anchor_values, std::vector<Pose3>* poses) {
   Impl& d = *impl_;
   const PoseGraph& graph = *d.graph;
+  CHORUS_CHECK(weights.size() == graph.measurements.size());
+  CHORUS_CHECK(!anchor_values || anchor_values->size() == d.ids.size());
+  std::vector<bool> active(weights.size());
+  for (size_t k = 0; k < weights.size(); ++k)
+    active[k] = d.participating[k] && weights[k] > 0.0;
+  if (!d.built || active != d.active) {
+    d.active = std::move(active);
+    d.Build();
+  }
   const int n = static_cast<int>(d.free_pose.size());
   poses->resize(d.ids.size());
   for (size_t p = 0; p < d.ids.size(); ++p)
-    if (d.unknown_of[p] < 0) (*poses)[p] = graph.pose(d.ids[p]);
+    if (d.unknown_of[p] < 0)
+      (*poses)[p] = anchor_values ? (*anchor_values)[p] : graph.pose(d.ids[p]);
   if (n == 0) return Status::Ok();
-  if (!d.analyzed) {
-    d.ldlt.analyzePattern(d.pattern);
-    d.analyzed = true;
-  }
   SpMat H = d.pattern;
   double* values = H.valuePtr();
   auto add = [&](const Edge& e, Block block, const Eigen::Matrix3d& B) {
@@ -149,7 +186,9 @@ Status ChordalSystem::Solve(const std::vector<double>& weights, std::vector<Pose
                            " system is singular");
     return Status::Ok();
   };
-  auto anchor_pose = [&](const GlobalPoseId& id) -> const Pose3& { return graph.pose(id); };
+  auto anchor_pose = [&](const GlobalPoseId& id) -> const Pose3& {
+    return (*poses)[d.index.at(id)];
+  };
 
   // --- Rotations: unknowns x_i = R_i^T, one column per right-hand side; x_j = R_ij^T x_i
   // weighted by kappa = w trace(Omega_rr) / 3.

@@ -36,12 +36,13 @@ SolverStopReason FromLm(LmTermination t) {
 SolverStopReason RunGnc(const GncKernel& kernel, const GncOptions& gnc, double c2,
                         const std::vector<size_t>& candidates, PoseGraphProblem* problem,
                         LmRunner* lm, SolverSummary* summary, std::vector<double>* weights,
-                        ChordalSystem* chordal) {
+                        ChordalSystem* chordal, const std::vector<bool>* trusted) {
   std::vector<double> r2;
-  std::vector<Pose3> poses;
+  std::vector<Pose3> poses, current;
   problem->SquaredResiduals(&r2);
   double max_r2 = 0.0;
-  for (size_t k : candidates) max_r2 = std::max(max_r2, r2[k]);
+  for (size_t k : candidates)
+    if (!trusted || (*trusted)[k]) max_r2 = std::max(max_r2, r2[k]);
   double mu = kernel.InitialMu(max_r2, c2);
   const bool tls = kernel.type() == RobustKernel::kTls;
   std::vector<double> next(weights->size());
@@ -54,7 +55,10 @@ SolverStopReason RunGnc(const GncKernel& kernel, const GncOptions& gnc, double c
     bool binary = true, changed = false;
     size_t ones = 0, zeros = 0;
     for (size_t k : candidates) {
-      const double w = kernel.Weight(r2[k], mu, c2);
+      // Measurements the initialization showed inconsistent stay out until the surrogate is
+      // TLS-like (mu >= 1), where only a measurement that fits (r2 < 2 c2) gets a weight.
+      const bool held_out = trusted && !(*trusted)[k] && mu < 1.0;
+      const double w = held_out ? 0.0 : kernel.Weight(r2[k], mu, c2);
       next[k] = w;
       if (w > gnc.weight_tolerance && w < 1.0 - gnc.weight_tolerance) binary = false;
       if ((w > 0.5) != ((*weights)[k] > 0.5)) changed = true;
@@ -72,19 +76,25 @@ SolverStopReason RunGnc(const GncKernel& kernel, const GncOptions& gnc, double c
       problem->SetWeight(k, next[k]);
     }
     ++summary->gnc_iterations;
+    Timer step_timer;
+    double chordal_s = 0.0;
     if (gnc.chordal_each_step && chordal) {
       // The weighted problem's convex relaxation, solved globally, then LM from there: this
       // stands in for the certifiably optimal weighted solver of Yang et al. and keeps GNC off
       // the local minima a purely warm-started path drifts into.
-      if (chordal->Solve(ChordalWeights(*weights), &poses).ok()) problem->SetPoses(poses);
+      problem->GetPoses(&current);
+      if (chordal->Solve(*weights, &current, &poses).ok()) problem->SetPoses(poses);
+      chordal_s = step_timer.ElapsedSeconds();
     }
     LmOutcome out;
     out.termination = LmTermination::kConverged;
     if (gnc.lm_iterations_per_step > 0)
       out = lm->Run(gnc.lm_iterations_per_step, /*warm_radius=*/true);
-    Log().debug("GNC it {}: mu {:.3g}, weights 1: {}, 0: {}, between: {}; LM {} its, cost {:.6g}",
-                it, mu, ones, zeros, candidates.size() - ones - zeros, out.iterations,
-                out.final_cost);
+    Log().debug(
+        "GNC it {}: mu {:.3g}, weights 1: {}, 0: {}, between: {}; LM {} its, cost {:.6g}; "
+        "chordal {:.3f} s, LM {:.3f} s",
+        it, mu, ones, zeros, candidates.size() - ones - zeros, out.iterations, out.final_cost,
+        chordal_s, step_timer.ElapsedSeconds() - chordal_s);
     if (out.termination == LmTermination::kFailure) {
       stop = SolverStopReason::kNumericalFailure;
       break;
@@ -108,7 +118,7 @@ LmOutcome Refine(const GncKernel& kernel, const GncOptions& gnc, double c2,
   const int max_iterations = lm->max_iterations();
   LmOutcome out;
   std::vector<double> r2;
-  std::vector<Pose3> fresh;
+  std::vector<Pose3> fresh, current;
   for (int pass = 0; pass <= gnc.refinement_passes; ++pass) {
     for (size_t k : candidates) problem->SetWeight(k, (*weights)[k]);
     out = lm->Run(max_iterations);
@@ -118,7 +128,8 @@ LmOutcome Refine(const GncKernel& kernel, const GncOptions& gnc, double c2,
       // a local minimum (e.g. a trajectory wound the wrong way) that LM cannot leave.
       const double warm_cost = problem->Cost();
       const std::vector<double> warm = problem->Parameters();
-      if (chordal->Solve(ChordalWeights(*weights), &fresh).ok()) {
+      problem->GetPoses(&current);
+      if (chordal->Solve(*weights, &current, &fresh).ok()) {
         problem->SetPoses(fresh);
         const LmOutcome restart = lm->Run(max_iterations);
         if (restart.termination != LmTermination::kFailure &&
@@ -144,12 +155,6 @@ LmOutcome Refine(const GncKernel& kernel, const GncOptions& gnc, double c2,
   }
   for (size_t k : candidates) problem->SetWeight(k, (*weights)[k]);
   return out;
-}
-
-std::vector<double> ChordalWeights(const std::vector<double>& weights) {
-  std::vector<double> w(weights.size());
-  for (size_t k = 0; k < w.size(); ++k) w[k] = std::max(weights[k], 1e-12);
-  return w;
 }
 
 }  // namespace chorus::solver_internal

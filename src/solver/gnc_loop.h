@@ -40,14 +40,19 @@ SolverStopReason FromLm(LmTermination t);
 
 // The GNC loop over `candidates` (measurements that are not known inliers), starting from the
 // problem's current estimate: weights from the residuals, (with gnc.chordal_each_step) a
-// weighted chordal initialization from `chordal` (built over all measurements of the graph),
+// weighted chordal initialization from `chordal` (built over all measurements of the graph;
+// rejected measurements take no part, a part of the graph they alone joined keeps its
+// current placement),
 // a few warm-started LM iterations, mu updated, until the TLS weights are binary and stable (at
 // mu >= 1), GM's mu reaches 1, or a limit. `weights` (all measurements) holds the final
-// weights; TLS weights are made binary.
+// weights; TLS weights are made binary. With `trusted` (per measurement), the candidates it
+// marks false (the initial estimate is trusted to have shown them inconsistent) do not set the
+// initial mu and keep weight 0 while mu < 1 (for GM: until mu reaches 1); from then on they are
+// weighted like any other, so one that fits the solution comes back.
 SolverStopReason RunGnc(const GncKernel& kernel, const GncOptions& gnc, double c2,
                         const std::vector<size_t>& candidates, PoseGraphProblem* problem,
                         LmRunner* lm, SolverSummary* summary, std::vector<double>* weights,
-                        ChordalSystem* chordal);
+                        ChordalSystem* chordal, const std::vector<bool>* trusted = nullptr);
 
 // Final solves with the GNC weights: LM to full tolerance warm-started, and (with
 // gnc.final_chordal_restart) also from the weighted chordal initialization, keeping the
@@ -57,9 +62,5 @@ SolverStopReason RunGnc(const GncKernel& kernel, const GncOptions& gnc, double c
 LmOutcome Refine(const GncKernel& kernel, const GncOptions& gnc, double c2,
                  const std::vector<size_t>& candidates, ChordalSystem* chordal,
                  PoseGraphProblem* problem, LmRunner* lm, std::vector<double>* weights);
-
-// Weights for the chordal relaxation: rejected measurements keep a negligible weight so that a
-// part of the graph joined only by rejected measurements stays (weakly) attached to its anchor.
-std::vector<double> ChordalWeights(const std::vector<double>& weights);
 
 }  // namespace chorus::solver_internal

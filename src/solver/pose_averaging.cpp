@@ -5,7 +5,7 @@
 
 #include <Eigen/Cholesky>
 
-#include "between_residual.h"
+#include "chorus/solver/between_residual.h"
 #include "chorus/common/log.h"
 #include "chorus/graph/pose_graph.h"
 

@@ -6,6 +6,7 @@
 
 #include "ceres_problem.h"
 #include "gnc_loop.h"
+#include "robust_init.h"
 #include "chorus/common/log.h"
 #include "chorus/common/timer.h"
 #include "chorus/graph/g2o.h"
@@ -36,12 +37,14 @@ const char* ToString(InitMethod method) {
     case InitMethod::kChordal: return "chordal";
     case InitMethod::kOdometry: return "odometry";
     case InitMethod::kGraph: return "file";
+    case InitMethod::kRobust: return "robust";
   }
   return "unknown";
 }
 
 bool FromString(const std::string& name, InitMethod* method) {
-  for (InitMethod m : {InitMethod::kChordal, InitMethod::kOdometry, InitMethod::kGraph}) {
+  for (InitMethod m :
+       {InitMethod::kChordal, InitMethod::kOdometry, InitMethod::kGraph, InitMethod::kRobust}) {
     if (name == ToString(m)) {
       *method = m;
       return true;
@@ -94,8 +97,23 @@ bool GncOptions::IsValid(std::string* why) const {
   return true;
 }
 
+bool RobustInitOptions::IsValid(std::string* why) const {
+  if (min_inliers < 1) return Fail(why, "robust_init.min_inliers must be >= 1");
+  if (!(noise_bound_probability > 0.0 && noise_bound_probability < 1.0))
+    return Fail(why, "robust_init.noise_bound_probability must be in (0, 1)");
+  if (!(gate_probability > 0.0 && gate_probability < 1.0))
+    return Fail(why, "robust_init.gate_probability must be in (0, 1)");
+  for (double v : {translation_floor_m, translation_drift, rotation_floor_rad,
+                   rotation_drift_rad_per_m})
+    if (!(v >= 0.0) || !std::isfinite(v))
+      return Fail(why, "robust_init drift and floor terms must be finite and >= 0");
+  if (!(translation_floor_m > 0.0 && rotation_floor_rad > 0.0))
+    return Fail(why, "robust_init.translation_floor_m and rotation_floor_rad must be > 0");
+  return true;
+}
+
 bool SolverOptions::IsValid(std::string* why) const {
-  if (!lm.IsValid(why) || !gnc.IsValid(why)) return false;
+  if (!lm.IsValid(why) || !gnc.IsValid(why) || !robust_init.IsValid(why)) return false;
   if (!(max_time_s > 0.0)) return Fail(why, "max_time_s must be > 0");
   return true;
 }
@@ -117,8 +135,15 @@ std::string SolverSummary::BriefReport() const {
   return os.str();
 }
 
-Status InitializePoses(PoseGraph* graph, InitMethod method) {
+Status InitializePoses(PoseGraph* graph, InitMethod method,
+                       const RobustInitOptions& robust_init) {
   switch (method) {
+    case InitMethod::kRobust:
+      if (graph->Robots().size() > 1) {
+        CHORUS_RETURN_IF_ERROR(solver_internal::RobustInitialize(graph, robust_init));
+        break;
+      }
+      [[fallthrough]];
     case InitMethod::kChordal: {
       ChordalOptions co;
       co.use_weights = true;
@@ -176,7 +201,12 @@ Result<SolveResult> SolvePoseGraph(const PoseGraph& input, const SolverOptions& 
   }
   s.num_candidates = candidates.size();
 
-  Status init_status = InitializePoses(&graph, options.init);
+  // The robust initialization also says which loop closures disagree with it.
+  solver_internal::RobustInitReport robust_report;
+  const bool robust_init = options.init == InitMethod::kRobust && graph.Robots().size() > 1;
+  Status init_status =
+      robust_init ? solver_internal::RobustInitialize(&graph, options.robust_init, &robust_report)
+                  : InitializePoses(&graph, options.init, options.robust_init);
   if (!init_status.ok())
     return Status(init_status.code(), "initialization (" + std::string(ToString(options.init)) +
                                           "): " + init_status.message());
@@ -199,14 +229,23 @@ Result<SolveResult> SolvePoseGraph(const PoseGraph& input, const SolverOptions& 
     // quickly and every residual is within the bound, that is the answer. Otherwise GNC starts
     // from the initial estimate: with gross outliers the least-squares problem is badly
     // conditioned, and the LM path towards it bends the graph until the outliers fit.
-    out = lm.Run(std::min(options.gnc.max_least_squares_iterations, options.lm.max_iterations));
+    // With the robust initialization, inter-robot loop closures its frame averaging rejected,
+    // or loop closures outside its drift gate, already show that there are outliers: the
+    // attempt (on a graph whose outliers may make the factorization dense) is skipped.
+    const bool skip_ls =
+        robust_init &&
+        robust_report.num_inconsistent + robust_report.num_rejected_candidates > 0;
+    if (!skip_ls)
+      out = lm.Run(std::min(options.gnc.max_least_squares_iterations, options.lm.max_iterations));
+    else
+      out.termination = LmTermination::kIterationLimit;
     std::vector<double> r2;
     problem.SquaredResiduals(&r2);
     double max_r2 = 0.0;
     for (size_t k : candidates) max_r2 = std::max(max_r2, r2[k]);
-    if (out.termination == LmTermination::kConverged && max_r2 <= c2) {
+    if (!skip_ls && out.termination == LmTermination::kConverged && max_r2 <= c2) {
       s.stop_reason = SolverStopReason::kAllInliers;
-    } else if (out.termination == LmTermination::kTimeLimit) {
+    } else if (!skip_ls && out.termination == LmTermination::kTimeLimit) {
       s.stop_reason = SolverStopReason::kTimeLimit;
     } else {
       if (out.termination != LmTermination::kConverged) {
@@ -215,8 +254,8 @@ Result<SolveResult> SolvePoseGraph(const PoseGraph& input, const SolverOptions& 
       }
       solver_internal::ChordalSystem chordal(
           graph, std::vector<bool>(graph.measurements.size(), true));
-      s.stop_reason =
-          RunGnc(*kernel, options.gnc, c2, candidates, &problem, &lm, &s, &weights, &chordal);
+      s.stop_reason = RunGnc(*kernel, options.gnc, c2, candidates, &problem, &lm, &s, &weights,
+                             &chordal, robust_init ? &robust_report.consistent : nullptr);
       if (s.stop_reason != SolverStopReason::kNumericalFailure &&
           s.stop_reason != SolverStopReason::kTimeLimit) {
         out = Refine(*kernel, options.gnc, c2, candidates, &chordal, &problem, &lm, &weights);

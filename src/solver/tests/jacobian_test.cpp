@@ -4,7 +4,7 @@
 
 #include <random>
 
-#include "between_residual.h"
+#include "chorus/solver/between_residual.h"
 #include "ceres_problem.h"
 #include "chorus/geometry/random.h"
 #include "synthetic.h"
@@ -13,7 +13,6 @@ namespace chorus {
 namespace {
 
 using solver_internal::BetweenResidual;
-using solver_internal::Matrix6d;
 using solver_internal::PoseGraphProblem;
 
 Pose3 Perturb(const Pose3& T, const Vector6d& d) {

@@ -33,8 +33,12 @@ enum class InitMethod {
   kChordal,   // chordal relaxation (rotations, then translations); see chordal.h
   kOdometry,  // compose measurements outward from the gauge anchors, odometry first
   kGraph,     // the poses the graph already holds (e.g. a file's own initial guess)
+  // Multi-robot graphs: each robot's own odometry, its frame aligned to the others by robust
+  // averaging of the frame transforms its inter-robot loop closures imply (RobustInitOptions);
+  // loop-closure outliers cannot bend it. Graphs of one robot: chordal.
+  kRobust,
 };
-const char* ToString(InitMethod method);  // "chordal", "odometry", "file"
+const char* ToString(InitMethod method);  // "chordal", "odometry", "file", "robust"
 bool FromString(const std::string& name, InitMethod* method);
 
 struct LevenbergMarquardtOptions {
@@ -99,8 +103,37 @@ struct GncOptions {
   bool IsValid(std::string* why) const;
 };
 
+// InitMethod::kRobust. Each inter-robot loop closure between a robot and one already in the
+// global frame gives a candidate for the robot's frame transform; its uncertainty is the loop
+// closure's, propagated, plus the odometry drift of both robots up to the poses involved:
+//   sigma_t = translation_floor_m + translation_drift * s + |t_local| * sigma_r,
+//   sigma_r = rotation_floor_rad + rotation_drift_rad_per_m * s,
+// s the sum of both robots' odometry path lengths from their first poses to the two poses,
+// t_local the robot's pose in its own frame. The defaults are those of the distributed
+// back-end's frame initialization (a VIO drifts 1-2% of the distance travelled).
+struct RobustInitOptions {
+  // A robot is aligned when GNC-TLS averaging finds at least this many agreeing candidates
+  // (Kimera-Multi: 3); otherwise it stays in its own frame.
+  int min_inliers = 3;
+  // Inlier bound of the averaging as a chi-square probability (6 dof).
+  double noise_bound_probability = 0.99;
+  double translation_floor_m = 0.5;
+  double translation_drift = 0.02;
+  double rotation_floor_rad = 0.02;
+  double rotation_drift_rad_per_m = 2e-4;
+  // Every loop closure is tested against the initial estimate with the same drift model (for
+  // intra-robot ones s is the path length between the two poses); those beyond this chi-square
+  // probability (6 dof) start GNC with weight 0 (GNC may take them back). These, or candidates
+  // the frame averaging rejected, show that the graph has outliers, so the all-inlier
+  // least-squares attempt (GncOptions::max_least_squares_iterations) is skipped.
+  double gate_probability = 0.999;
+
+  bool IsValid(std::string* why) const;
+};
+
 struct SolverOptions {
   InitMethod init = InitMethod::kChordal;
+  RobustInitOptions robust_init;
   RobustKernel robust = RobustKernel::kTls;
   LevenbergMarquardtOptions lm;
   GncOptions gnc;
@@ -168,6 +201,7 @@ Result<SolveResult> SolvePoseGraph(const PoseGraph& graph, const SolverOptions& 
 
 // Initializes the poses of `graph` in place by `method` (kGraph leaves them; planar graphs are
 // projected to the plane in every case).
-Status InitializePoses(PoseGraph* graph, InitMethod method);
+Status InitializePoses(PoseGraph* graph, InitMethod method,
+                       const RobustInitOptions& robust_init = {});
 
 }  // namespace chorus

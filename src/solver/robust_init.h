@@ -1,0 +1,48 @@
+#pragma once
+// Private: the robust initialization of a multi-robot graph (InitMethod::kRobust).
+//
+// Each robot's poses are its own odometry (its intra-robot known inliers chained from its
+// first pose), so only the transform of each robot's frame into the global frame is unknown;
+// it is found as Kimera-Multi does (the "initial reference frame alignment" its centralized
+// baseline shares with the distributed back-end): every inter-robot loop closure between a
+// robot and a robot already in the global frame gives one candidate transform, and robust
+// pose averaging (GNC-TLS, pose_averaging.h) over them picks the ones that agree. Robots are
+// added greedily, each time the one with the most agreeing candidates; the first robot is the
+// one holding a fixed pose (else the smallest robot id). Loop closures play no other part, so
+// outliers among them cannot bend the initial trajectories. Every loop closure is then tested
+// against the initial estimate with the same drift model (inter-robot: the drift of both robots
+// since their first poses; intra-robot: the drift along the path between the two poses).
+
+#include <string>
+#include <vector>
+
+#include "chorus/common/status.h"
+#include "chorus/graph/pose_graph.h"
+#include "chorus/solver/pose_graph_solver.h"
+
+namespace chorus::solver_internal {
+
+struct RobustInitReport {
+  // Per robot in the order aligned (the first one is the reference): candidates, inliers.
+  struct Robot {
+    RobotId robot;
+    size_t candidates = 0;
+    size_t inliers = 0;
+    bool aligned = false;  // false: left in its own odometry frame (too few inliers)
+  };
+  std::vector<Robot> robots;
+  // Candidates the frame averaging rejected, over all robots aligned.
+  size_t num_rejected_candidates = 0;
+  // Per measurement: whether it agrees with the initial estimate within the drift model (the
+  // candidate test of RobustInitOptions, chi-square gate_probability; known inliers always do).
+  // Loop closures of a robot left unaligned count as agreeing (nothing is known about them).
+  std::vector<bool> consistent;
+  size_t num_inconsistent = 0;
+  std::string Describe() const;
+};
+
+// Replaces the poses of `graph` (which must pass Validate()) by the robust initialization.
+Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
+                        RobustInitReport* report = nullptr);
+
+}  // namespace chorus::solver_internal
