@@ -1,6 +1,6 @@
 // Measurement driver for bench/pgo/run: solves pose graphs with the solver module and prints one
 // JSON object per invocation (medians over repeats). Subcommands:
-//   solve    GRAPH [--robust none|tls|gm] [--init chordal|odometry|file] [--repeats N]
+//   solve    GRAPH [--robust none|tls|gm] [--init robust|chordal|odometry|file] [--repeats N]
 //   optimum  GRAPH             chordal+LM vs an independent start solved to tight tolerance
 //   vertigo  RING_DIR --fraction F --seed S [--robust tls|gm]
 //            outliers injected into originalDataset/ring.g2o, scored against the injection and
@@ -78,12 +78,18 @@ PoseGraph Load(const std::string& path) {
 SolverOptions OptionsFrom(const Flags& f) {
   SolverOptions o;
   if (!FromString(f.Get("robust", "none"), &o.robust)) Die("bad --robust");
-  if (!FromString(f.Get("init", "chordal"), &o.init)) Die("bad --init");
+  if (!FromString(f.Get("init", "robust"), &o.init)) Die("bad --init");
   o.gnc.noise_bound_probability = std::stod(f.Get("noise-bound", "0.99"));
   o.gnc.noise_bound_chi2 = std::stod(f.Get("noise-bound-chi2", "0"));
   o.gnc.mu_step = std::stod(f.Get("mu-step", std::to_string(o.gnc.mu_step)));
   o.gnc.lm_iterations_per_step =
       std::stoi(f.Get("lm-per-step", std::to_string(o.gnc.lm_iterations_per_step)));
+  o.robust_init.gate_probability =
+      std::stod(f.Get("gate", std::to_string(o.robust_init.gate_probability)));
+  o.robust_init.translation_drift =
+      std::stod(f.Get("translation-drift", std::to_string(o.robust_init.translation_drift)));
+  o.robust_init.rotation_drift_rad_per_m = std::stod(
+      f.Get("rotation-drift", std::to_string(o.robust_init.rotation_drift_rad_per_m)));
   std::string why;
   if (!o.IsValid(&why)) Die(why);
   return o;
@@ -107,6 +113,7 @@ json SummaryJson(const SolverSummary& s) {
           {"noise_bound_chi2", s.noise_bound_chi2},
           {"initial_cost", s.initial_cost},
           {"final_cost", s.final_cost},
+          {"final_robust_cost", s.final_robust_cost},
           {"lm_iterations", s.lm_iterations},
           {"gnc_iterations", s.gnc_iterations},
           {"stop_reason", ToString(s.stop_reason)}};

@@ -238,5 +238,46 @@ if tun:
             s = r["result"]
             prob = r["command"].split("--noise-bound ")[1].split()[0]
             p(f"| {prob} | {s['noise_bound_chi2']:.2f} | {s['inliers']} | {s['time_s']:.1f} |")
+    inits = section("tunnels_init")
+    if inits:
+        p("")
+        p("By initialization (the TLS objective 0.5 sum min(r^T Omega r, c2) over the loop closures")
+        p("plus the odometry cost is what GNC-TLS minimises; lower is better):")
+        p("")
+        p("| init | inliers | inlier cost | TLS objective | GNC its | time [s] |")
+        p("| --- | ---: | ---: | ---: | ---: | ---: |")
+        for r in inits:
+            s = r["result"]
+            p(f"| {s['init']} | {s['inliers']} | {s['final_cost']:.1f} | "
+              f"{s['final_robust_cost']:.1f} | {s['gnc_iterations']} | {s['time_s']:.1f} |")
 p("")
+
+# --- simulated missions
+mis = section("mission")
+if mis:
+    p("### Simulated multi-robot missions (GNC-TLS, scored against ground truth)")
+    p("")
+    p("Missions from `chorus simulate --preset P --robots N --seed S -o DIR` (each robot's poses")
+    p("in its own odometry frame), solved by `build/bench/pgo_mission --mission DIR --init I`")
+    p("(the solver in-process, default options otherwise). Loop closures are classified against")
+    p("ground truth with the paper's rule (10 cm, 10 deg), as `chorus eval --loops --rejected`")
+    p("does; P/R = precision/recall of the accepted loop closures (all, and inter-robot only).")
+    p("ATE: RMSE after SE(3) alignment by pose id; clean = the same graph with only the true")
+    p("inlier loop closures, solved without robust kernel. One run each (deterministic).")
+    p("")
+    p("| preset | robots | seed | loop closures (true inliers) | init | P / R all | "
+      "P / R inter-robot | ATE [m] | clean ATE [m] | ratio | GNC its | time [s] |")
+    p("| --- | ---: | ---: | ---: | --- | --- | --- | ---: | ---: | ---: | ---: | ---: |")
+    for r in mis:
+        j = r["result"]
+        name = name_of(j["mission"]).split("-")
+        a, i = j["all"], j["inter"]
+        p(f"| {name[1]} | {name[2]} | {name[3]} | {j['loop_closures']} ({j['true_inliers']}) | "
+          f"{j['init']} | {a['precision']:.3f} / {a['recall']:.3f} | "
+          f"{i['precision']:.3f} / {i['recall']:.3f} | {j['ate_m']:.3f} | "
+          f"{j['ate_clean_m']:.3f} | {j['ate_ratio']:.3f} | {j['gnc_iterations']} | "
+          f"{j['time_s']:.1f} |")
+    p("")
+    p("Command of each row: `" + mis[0]["command"] + "` (with that row's mission and init).")
+    p("")
 print("\n".join(out))

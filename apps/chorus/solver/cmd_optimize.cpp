@@ -16,7 +16,7 @@ namespace {
 
 struct Args {
   std::string graph, output, json, tum_dir;
-  std::string robust = "tls", init = "chordal";
+  std::string robust = "tls", init = "robust";
   double noise_bound = 0.99;
   double noise_bound_chi2 = 0.0;
   int threads = 1;
@@ -110,7 +110,10 @@ std::function<int()> Setup(CLI::App& sub) {
       ->required();
   sub.add_option("-o,--output", a->output, "solved graph (.g2o keeps the ids and dimension; .graph, .csv)");
   sub.add_option("--robust", a->robust, "robust estimation: tls|gm|none")->capture_default_str();
-  sub.add_option("--init", a->init, "initial guess: chordal|odometry|file")->capture_default_str();
+  sub.add_option("--init", a->init,
+                 "initial guess: robust|chordal|odometry|file (robust: per-robot odometry, "
+                 "robot frames by robust averaging; chordal for one robot)")
+      ->capture_default_str();
   sub.add_option("--noise-bound", a->noise_bound,
                  "inlier bound as a chi-square probability of r'*Info*r (dof 6, or 3 in 2D)")
       ->capture_default_str();
@@ -130,7 +133,7 @@ std::function<int()> Setup(CLI::App& sub) {
     if (!FromString(a->robust, &o.robust))
       return Fail("optimize", "unknown --robust '" + a->robust + "' (tls|gm|none)");
     if (!FromString(a->init, &o.init))
-      return Fail("optimize", "unknown --init '" + a->init + "' (chordal|odometry|file)");
+      return Fail("optimize", "unknown --init '" + a->init + "' (robust|chordal|odometry|file)");
     o.gnc.noise_bound_probability = a->noise_bound;
     o.gnc.noise_bound_chi2 = a->noise_bound_chi2;
     o.lm.num_threads = a->threads;

@@ -132,7 +132,11 @@ struct RobustInitOptions {
 };
 
 struct SolverOptions {
-  InitMethod init = InitMethod::kChordal;
+  // kRobust: on multi-robot graphs (each robot's poses in its own odometry frame, outlier-ridden
+  // inter-robot loop closures) chordal initialization over every loop closure places the robots
+  // wrongly and GNC then rejects most true inter-robot loop closures (simulated tunnels, 4
+  // robots: recall 0.53); the robust initialization finds them all. One robot: chordal.
+  InitMethod init = InitMethod::kRobust;
   RobustInitOptions robust_init;
   RobustKernel robust = RobustKernel::kTls;
   LevenbergMarquardtOptions lm;
