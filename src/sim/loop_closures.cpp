@@ -15,6 +15,8 @@ const char* ToString(LoopClosureKind kind) {
       return "random_outlier";
     case LoopClosureKind::kAliasingOutlier:
       return "aliasing_outlier";
+    case LoopClosureKind::kLocalOutlier:
+      return "local_outlier";
   }
   return "unknown";
 }
@@ -43,6 +45,16 @@ bool LoopClosureOptions::IsValid(std::string* why) const {
     return fail("inlier_fraction must be in (0, 1]");
   if (!(aliasing_fraction >= 0.0 && aliasing_fraction <= 1.0))
     return fail("aliasing_fraction must be in [0, 1]");
+  if (!(local_fraction >= 0.0 && local_fraction <= 1.0))
+    return fail("local_fraction must be in [0, 1]");
+  if (!(local_fraction + aliasing_fraction <= 1.0 + 1e-12))
+    return fail("local_fraction + aliasing_fraction must be <= 1");
+  if (!positive(local_radius_m)) return fail("local_radius_m must be > 0");
+  if (!(local_error_min_m >= 0.2 && local_error_max_m >= local_error_min_m) ||
+      !std::isfinite(local_error_max_m))
+    return fail("need 0.2 <= local_error_min_m <= local_error_max_m");
+  if (!(local_error_max_deg >= 0.0 && local_error_max_deg <= 180.0))
+    return fail("local_error_max_deg must be in [0, 180]");
   if (aliasing_group_min < 1 || aliasing_group_max < aliasing_group_min)
     return fail("need 1 <= aliasing_group_min <= aliasing_group_max");
   if (!(outlier_min_distance_m >= radius_m + 1.0) || !std::isfinite(outlier_min_distance_m))
@@ -219,7 +231,53 @@ Result<std::vector<SimLoopClosure>> GenerateLoopClosures(
     ++group;
   }
   st.aliasing_groups = size_t(group);
-  const size_t wanted_random = wanted - st.aliasing_outliers;
+  // Local outliers: true revisits with a badly wrong relative pose.
+  const size_t wanted_local = std::min(
+      wanted - st.aliasing_outliers, size_t(std::llround(double(wanted) * o.local_fraction)));
+  if (wanted_local > 0) {
+    auto local_cell = [&](const Eigen::Vector3d& p) {
+      return Cell{int64_t(std::floor(p.x() / o.local_radius_m)),
+                  int64_t(std::floor(p.y() / o.local_radius_m)),
+                  int64_t(std::floor(p.z() / o.local_radius_m))};
+    };
+    std::unordered_map<Cell, std::vector<const KeyframeInfo*>, CellHash> near;
+    for (const KeyframeInfo* k : all) near[local_cell(k->T_global_body.t)].push_back(k);
+    std::vector<std::pair<const KeyframeInfo*, const KeyframeInfo*>> pairs;
+    for (const KeyframeInfo* a : all) {
+      const Cell c = local_cell(a->T_global_body.t);
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dz = -1; dz <= 1; ++dz) {
+            auto it = near.find(Cell{c.x + dx, c.y + dy, c.z + dz});
+            if (it == near.end()) continue;
+            for (const KeyframeInfo* b : it->second) {
+              if (!(a->id < b->id) || !Allowed(o, *a, *b) || used.count(Key(a->id, b->id)))
+                continue;
+              if ((a->T_global_body.t - b->T_global_body.t).norm() >= o.local_radius_m) continue;
+              if (RotationDistance(a->T_global_body, b->T_global_body) >=
+                  o.heading_window_deg * kDeg)
+                continue;
+              pairs.emplace_back(a, b);
+            }
+          }
+    }
+    std::shuffle(pairs.begin(), pairs.end(), rng);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    for (const auto& [a, b] : pairs) {
+      if (st.local_outliers >= wanted_local) break;
+      const double r = o.local_error_min_m + (o.local_error_max_m - o.local_error_min_m) * unit(rng);
+      const double dir = 2.0 * M_PI * unit(rng);
+      const double yaw = (2.0 * unit(rng) - 1.0) * o.local_error_max_deg * kDeg;
+      const Pose3 error(Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ())),
+                        Eigen::Vector3d(r * std::cos(dir), r * std::sin(dir), 0.0));
+      const Pose3 gt = a->T_global_body.Inverse() * b->T_global_body;
+      loops.push_back(
+          MakeLoop(*a, *b, gt * error * Noise(o, rng), LoopClosureKind::kLocalOutlier, info));
+      used.insert(Key(a->id, b->id));
+      ++st.local_outliers;
+    }
+  }
+  const size_t wanted_random = wanted - st.aliasing_outliers - st.local_outliers;
   std::uniform_int_distribution<size_t> pick(0, all.empty() ? 0 : all.size() - 1);
   attempts = 0;
   while (st.random_outliers < wanted_random && attempts < max_attempts && all.size() >= 2) {
@@ -235,8 +293,9 @@ Result<std::vector<SimLoopClosure>> GenerateLoopClosures(
     used.insert(Key(a.id, b.id));
     ++st.random_outliers;
   }
-  if (st.aliasing_outliers + st.random_outliers < wanted) {
-    st.message = "generated " + std::to_string(st.aliasing_outliers + st.random_outliers) + " of " +
+  const size_t generated = st.aliasing_outliers + st.local_outliers + st.random_outliers;
+  if (generated < wanted) {
+    st.message = "generated " + std::to_string(generated) + " of " +
                  std::to_string(wanted) + " requested outliers (too few far-apart keyframe pairs)";
   }
   std::stable_sort(loops.begin(), loops.end(),

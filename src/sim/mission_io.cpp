@@ -122,6 +122,7 @@ json ToJson(const SimSummary& s) {
               {"random_outliers", s.random_outliers},
               {"aliasing_outliers", s.aliasing_outliers},
               {"aliasing_groups", s.aliasing_groups},
+              {"local_outliers", s.local_outliers},
               {"candidate_revisits", s.candidate_revisits},
               {"inlier_fraction", s.inlier_fraction},
               {"requested_inlier_fraction", s.requested_inlier_fraction},
@@ -153,6 +154,8 @@ std::string FormatSummaryTable(const SimSummary& s) {
   out += "\n" +
          eval::FormatTable({"loop closures", "count", "pct"},
                            {{"inliers", std::to_string(s.inliers), pct(s.inliers, s.loop_closures)},
+                            {"local outliers", std::to_string(s.local_outliers),
+                             pct(s.local_outliers, s.loop_closures)},
                             {"random outliers", std::to_string(s.random_outliers),
                              pct(s.random_outliers, s.loop_closures)},
                             {"aliasing outliers",

@@ -86,7 +86,9 @@ SimulatorOptions SimulatorOptions::FromPreset(Preset preset) {
       o.loop_closures.radius_m = 3.0;
       o.loop_closures.detection_probability = 0.23;
       o.loop_closures.inlier_fraction = 0.20;
-      o.loop_closures.aliasing_fraction = 0.6;
+      // Outliers mostly local, as in the real tunnels graph (see loop_closures.h).
+      o.loop_closures.local_fraction = 0.85;
+      o.loop_closures.aliasing_fraction = 0.1;
       break;
     case Preset::kHybrid:
       // Campus-Hybrid: 8 robots, 7785 m, streets and tunnels on two levels: 26.9 % inliers.
@@ -107,7 +109,8 @@ SimulatorOptions SimulatorOptions::FromPreset(Preset preset) {
       o.loop_closures.radius_m = 4.0;
       o.loop_closures.detection_probability = 0.045;
       o.loop_closures.inlier_fraction = 0.25;
-      o.loop_closures.aliasing_fraction = 0.5;
+      o.loop_closures.local_fraction = 0.8;
+      o.loop_closures.aliasing_fraction = 0.12;
       break;
     case Preset::kOutdoor:
       // Campus-Outdoor: 6 robots, 6044 m, wide open streets, few loop closures: 36.5 % inliers.
@@ -128,7 +131,8 @@ SimulatorOptions SimulatorOptions::FromPreset(Preset preset) {
       o.loop_closures.radius_m = 5.0;
       o.loop_closures.detection_probability = 0.018;
       o.loop_closures.inlier_fraction = 0.35;
-      o.loop_closures.aliasing_fraction = 0.3;
+      o.loop_closures.local_fraction = 0.75;
+      o.loop_closures.aliasing_fraction = 0.1;
       o.loop_closures.outlier_min_distance_m = 20.0;
       break;
   }
@@ -380,6 +384,7 @@ Result<Mission> Simulate(const SimulatorOptions& options) {
   s.random_outliers = stats.random_outliers;
   s.aliasing_outliers = stats.aliasing_outliers;
   s.aliasing_groups = stats.aliasing_groups;
+  s.local_outliers = stats.local_outliers;
   s.candidate_revisits = stats.candidate_pairs;
   s.inlier_fraction = s.loop_closures ? double(s.inliers) / double(s.loop_closures) : 0.0;
   s.requested_inlier_fraction = options.loop_closures.inlier_fraction;

@@ -148,7 +148,8 @@ TEST(Simulator, InlierFractionAsRequestedAndMatchesThePaperRule) {
     const SimSummary& s = m->summary;
     ASSERT_GT(s.inliers, 50u);
     EXPECT_NEAR(s.inlier_fraction, fraction, 0.01) << fraction;
-    EXPECT_EQ(s.loop_closures, s.inliers + s.random_outliers + s.aliasing_outliers);
+    EXPECT_EQ(s.loop_closures,
+              s.inliers + s.random_outliers + s.aliasing_outliers + s.local_outliers);
     EXPECT_TRUE(s.message.empty()) << s.message;
     // The eval's 10 cm / 10 deg rule agrees with the simulator's ground truth, one by one.
     auto c = eval::ClassifyLoopClosures(m->graph, eval::FromPoseGraph(m->ground_truth));
@@ -161,6 +162,7 @@ TEST(Simulator, InlierFractionAsRequestedAndMatchesThePaperRule) {
     if (fraction < 1.0) {
       EXPECT_GT(s.random_outliers, 0u);
       EXPECT_GT(s.aliasing_outliers, 0u);
+      EXPECT_GT(s.local_outliers, 0u);  // the presets' dominant kind
     }
   }
 }
@@ -182,6 +184,13 @@ TEST(Simulator, LoopClosuresAreTrueRevisits) {
         << "duplicate loop closure " << meas.from.ToString() << " " << meas.to.ToString();
     const Pose3& a = m->ground_truth.pose(meas.from);
     const Pose3& b = m->ground_truth.pose(meas.to);
+    if (l.kind == LoopClosureKind::kLocalOutlier) {
+      // A real revisit with a wrong relative pose: near in truth, off by at least 0.5 m.
+      EXPECT_LT(TranslationDistance(a, b), lo.local_radius_m);
+      const Pose3 error = (a.Inverse() * b).Inverse() * meas.T_from_to;
+      EXPECT_GT(error.t.norm(), lo.local_error_min_m - 0.1);
+      continue;
+    }
     if (l.IsOutlier()) {
       EXPECT_GE(TranslationDistance(a, b), lo.outlier_min_distance_m);
       continue;

@@ -4,6 +4,11 @@
 // within `heading_window_deg`; visual loop closures fail in the opposite direction), each such
 // candidate detected with `detection_probability`, measured with Gaussian noise truncated at
 // 3 sigma. Outliers are added to reach `inlier_fraction`:
+//  - local: a pair of keyframes near each other (a real revisit, within `local_radius_m`) with a
+//    wrong relative pose (a bad geometric verification), off by `local_error_min_m` to
+//    `local_error_max_m` and up to `local_error_max_deg` in yaw. This is what real outliers
+//    mostly are: in the Kimera-Multi tunnels graph, 94% of the loop closures that centralized
+//    GNC rejects join poses less than 10 m apart in the solved map (median 2.7 m);
 //  - random: two far-apart keyframes anywhere, with a plausible-looking (small) relative pose;
 //  - perceptual aliasing: a stretch of consecutive keyframes matched to a stretch of the same
 //    length at a far-away place travelled in the same direction (a similar corridor elsewhere),
@@ -19,8 +24,8 @@
 
 namespace chorus::sim {
 
-enum class LoopClosureKind { kInlier, kRandomOutlier, kAliasingOutlier };
-// "inlier", "random_outlier", "aliasing_outlier".
+enum class LoopClosureKind { kInlier, kRandomOutlier, kAliasingOutlier, kLocalOutlier };
+// "inlier", "random_outlier", "aliasing_outlier", "local_outlier".
 const char* ToString(LoopClosureKind kind);
 
 struct LoopClosureOptions {
@@ -45,8 +50,17 @@ struct LoopClosureOptions {
   double information_sigma_rotation_deg = 1.0;
   // Target fraction of inliers among all loop closures, in (0, 1]; 1 means no outliers.
   double inlier_fraction = 0.2;
-  // Fraction of the outliers that come from perceptual aliasing (the rest are random), [0, 1].
+  // Fractions of the outliers that are local and that come from perceptual aliasing (the rest
+  // are random), each in [0, 1], summing to at most 1.
+  double local_fraction = 0.0;
   double aliasing_fraction = 0.5;
+  // Local outliers: ground-truth distance between the keyframes below this, metres (> 0), and
+  // the error of the reported relative pose: translation in [min, max] metres (min >= 0.2, so
+  // that it fails the 10 cm inlier rule), yaw within +-max degrees (>= 0).
+  double local_radius_m = 8.0;
+  double local_error_min_m = 0.5;
+  double local_error_max_m = 3.0;
+  double local_error_max_deg = 15.0;
   // Length range of an aliasing group (consecutive keyframe pairs), >= 1.
   int aliasing_group_min = 2;
   int aliasing_group_max = 6;
@@ -79,6 +93,7 @@ struct LoopClosureStats {
   size_t random_outliers = 0;
   size_t aliasing_outliers = 0;
   size_t aliasing_groups = 0;
+  size_t local_outliers = 0;
   size_t requested_outliers = 0;
   // Why fewer outliers were generated than requested (empty when all were).
   std::string message;

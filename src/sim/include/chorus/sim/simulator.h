@@ -112,6 +112,7 @@ struct SimSummary {
   size_t random_outliers = 0;
   size_t aliasing_outliers = 0;
   size_t aliasing_groups = 0;
+  size_t local_outliers = 0;
   size_t candidate_revisits = 0;  // true revisits before detection sampling
   double inlier_fraction = 0.0;   // inliers / loop closures (0 without loop closures)
   double requested_inlier_fraction = 0.0;
