@@ -1,6 +1,10 @@
 #include "frame_init.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 
 #include "chorus/solver/pose_averaging.h"
 #include "linearize.h"
@@ -16,7 +20,64 @@ Pose3 Candidate(const Measurement& m, bool mine_is_from, const Pose3& T_world_ot
   return T_world_mine * T_local_mine.Inverse();
 }
 
+// Candidates j and k agree when T_k and T_j put the own pose of j at the same place and
+// orientation, within the odometry drift over the path between the poses of j and k.
+bool Consistent(const Pose3& T_k, const Pose3& T_j, const Pose3& pose_j, double ds,
+                const FrameInitOptions& o) {
+  const double sigma_r = o.rotation_floor_rad + o.rotation_drift_rad_per_m * ds;
+  const double sigma_t = o.translation_floor_m + o.translation_drift * ds + ds * sigma_r;
+  const Pose3 a = T_k * pose_j, b = T_j * pose_j;
+  const double dt = (a.t - b.t).norm();
+  const double dr = Eigen::AngleAxisd(a.q.inverse() * b.q).angle();
+  return dt <= 3.0 * sigma_t && dr <= 3.0 * sigma_r;
+}
+
 }  // namespace
+
+size_t IndependentCount(const std::vector<size_t>& set, const std::vector<double>& path_lengths,
+                        double min_separation_m) {
+  std::vector<double> s;
+  for (size_t k : set) s.push_back(path_lengths[k]);
+  std::sort(s.begin(), s.end());
+  size_t count = 0;
+  double last = 0.0;
+  for (double v : s)
+    if (count == 0 || v - last >= min_separation_m) {
+      ++count;
+      last = v;
+    }
+  return count;
+}
+
+std::vector<size_t> LargestConsistentSet(const std::vector<Pose3>& candidates,
+                                         const std::vector<Pose3>& local_poses,
+                                         const std::vector<double>& path_lengths,
+                                         const FrameInitOptions& options) {
+  const size_t n = candidates.size();
+  std::vector<size_t> best;
+  size_t best_independent = 0;
+  for (size_t k = 0; k < n; ++k) {
+    std::vector<size_t> support;
+    for (size_t j = 0; j < n; ++j)
+      // Drift along this robot's path between the two poses, plus (the neighbours' poses
+      // carry their own drift) the distance between the places.
+      if (j == k ||
+          Consistent(candidates[k], candidates[j], local_poses[j],
+                     std::abs(path_lengths[j] - path_lengths[k]) +
+                         ((candidates[j] * local_poses[j]).t - (candidates[k] * local_poses[k]).t)
+                             .norm(),
+                     options))
+        support.push_back(j);
+    const size_t independent =
+        IndependentCount(support, path_lengths, options.min_separation_m);
+    if (independent > best_independent ||
+        (independent == best_independent && support.size() > best.size())) {
+      best_independent = independent;
+      best = std::move(support);
+    }
+  }
+  return best;
+}
 
 Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
                                     const std::map<GlobalPoseId, Pose3>& neighbor_poses,
@@ -35,6 +96,8 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
   }
   std::vector<Pose3> candidates;
   std::vector<Matrix6d> information;
+  std::vector<Pose3> local_poses;     // the own pose each candidate involves, local frame
+  std::vector<double> path_lengths;   // ... and its odometry path length
   for (const Measurement& m : graph.measurements) {
     if (!m.IsInterRobot()) continue;
     const bool mine_is_from = m.from.robot == self;
@@ -70,6 +133,8 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
     info = 0.5 * (info + info.transpose());
     candidates.push_back(T0);
     information.push_back(info);
+    local_poses.push_back(T_local_mine);
+    path_lengths.push_back(s);
   }
   FrameEstimate out;
   out.candidates = candidates.size();
@@ -77,12 +142,32 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
     out.message = "no inter-robot loop closure with a robot in the global frame";
     return out;
   }
-  CHORUS_ASSIGN_OR_RETURN(PoseAverage avg, AveragePoses(candidates, information, options.averaging));
-  out.inliers = avg.inliers.size();
-  out.T_world_local = avg.T;
-  out.accepted = int(out.inliers) >= options.min_inliers;
+  if (options.method == FrameInitMethod::kAveraging) {
+    CHORUS_ASSIGN_OR_RETURN(PoseAverage avg,
+                            AveragePoses(candidates, information, options.averaging));
+    out.inliers = avg.inliers.size();
+    out.independent = out.inliers;
+    out.T_world_local = avg.T;
+  } else {
+    const std::vector<size_t> inliers =
+        LargestConsistentSet(candidates, local_poses, path_lengths, options);
+    std::vector<Pose3> c;
+    std::vector<Matrix6d> w;
+    for (size_t k : inliers) {
+      c.push_back(candidates[k]);
+      w.push_back(information[k]);
+    }
+    PoseAveragingOptions ls = options.averaging;
+    ls.kernel = RobustKernel::kNone;
+    CHORUS_ASSIGN_OR_RETURN(PoseAverage avg, AveragePoses(c, w, ls));
+    out.inliers = inliers.size();
+    out.independent = IndependentCount(inliers, path_lengths, options.min_separation_m);
+    out.T_world_local = avg.T;
+  }
+  out.accepted = int(out.independent) >= options.min_inliers;
   out.message = std::to_string(out.inliers) + " of " + std::to_string(out.candidates) +
-                " candidates agree" + (out.accepted ? "" : " (too few)");
+                " candidates agree, " + std::to_string(out.independent) + " independent" +
+                (out.accepted ? "" : " (too few)");
   return out;
 }
 

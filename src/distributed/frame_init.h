@@ -4,6 +4,7 @@
 
 #include <map>
 #include <string>
+#include <vector>
 
 #include "chorus/common/status.h"
 #include "chorus/distributed/options.h"
@@ -16,15 +17,28 @@ struct FrameEstimate {
   Pose3 T_world_local;
   size_t candidates = 0;
   size_t inliers = 0;
+  size_t independent = 0;  // inliers at distinct places (kConsensus; = inliers otherwise)
   std::string message;
 };
 
 // `graph`: the robot's own poses in its local frame and its measurements. `neighbor_poses`:
 // poses of other robots in the global frame (only those robots). Each inter-robot measurement
 // between an own pose and a known neighbour pose gives one candidate T_world_local, with the
-// measurement's information propagated to it; GNC-TLS averaging picks the inliers.
+// measurement's information propagated to it; options.method picks the inliers, and the frame
+// is their (weighted least-squares or robust) average.
 Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
                                     const std::map<GlobalPoseId, Pose3>& neighbor_poses,
                                     const FrameInitOptions& options);
+
+// Members of `set` at least min_separation_m apart along the path (greedy over sorted lengths).
+size_t IndependentCount(const std::vector<size_t>& set, const std::vector<double>& path_lengths,
+                        double min_separation_m);
+
+// kConsensus: for every candidate, the candidates consistent with it (see FrameInitMethod);
+// returns the largest such set (the first found among equals), indices into `candidates`.
+std::vector<size_t> LargestConsistentSet(const std::vector<Pose3>& candidates,
+                                         const std::vector<Pose3>& local_poses,
+                                         const std::vector<double>& path_lengths,
+                                         const FrameInitOptions& options);
 
 }  // namespace chorus::distributed

@@ -248,7 +248,14 @@ Result<RoundSolver::Decision> RoundSolver::StepImpl(
   switch (phase_) {
     case Phase::kLeastSquares:
     case Phase::kRefine: {
-      const bool done = solve_iterations_ >= options_.max_solve_iterations ||
+      // Without a robust kernel the least-squares solve is the whole round.
+      const int cap = phase_ == Phase::kLeastSquares && kernel_
+                          ? (options_.initial_least_squares
+                                 ? std::min(options_.max_solve_iterations,
+                                            options_.gnc.max_least_squares_iterations)
+                                 : 0)
+                          : options_.max_solve_iterations;
+      const bool done = solve_iterations_ >= cap ||
                         (solve_iterations_ > 0 && SolveConverged(relative_decrease, max_change));
       if (!done) return Commands(reports, true, false, WeightUpdate::kNone);
       if (phase_ == Phase::kRefine) {

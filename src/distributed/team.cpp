@@ -1,6 +1,7 @@
 #include "chorus/distributed/team.h"
 
 #include <algorithm>
+#include <set>
 
 #include "local_problem.h"
 
@@ -82,6 +83,11 @@ bool TeamRunOptions::IsValid(std::string* why) const {
     if (why) *why = "max_time_s must be > 0 and settle_s >= 0";
     return false;
   }
+  for (const Outage& o : outages)
+    if (!(o.from_s >= 0.0 && o.to_s > o.from_s)) {
+      if (why) *why = "outage of robot " + std::to_string(o.robot.value()) + ": need 0 <= from < to";
+      return false;
+    }
   return true;
 }
 
@@ -126,8 +132,16 @@ Result<TeamRunResult> RunTeam(const PoseGraph& team, const TeamRunOptions& optio
   size_t rounds_seen = 0;
   driver.Run(options.max_time_s, [&](double t) {
     collect();
-    bool busy = false;
-    for (const Agent& a : agents) busy = busy || a.in_round();
+    std::set<RobotId> hung;
+    bool outage_ahead = false;
+    for (const Outage& o : options.outages) {
+      const double rel = t - start;
+      if (rel >= o.from_s && rel < o.to_s) hung.insert(o.robot);
+      outage_ahead = outage_ahead || rel < o.to_s;
+    }
+    for (const Agent& a : agents) driver.SetResponsive(a.id(), !hung.count(a.id()));
+    bool busy = outage_ahead;  // the run lasts until every outage is over
+    for (const Agent& a : agents) busy = busy || (a.in_round() && !hung.count(a.id()));
     if (busy || out.rounds.size() != rounds_seen || t == start) {
       quiet_since = t;
       rounds_seen = out.rounds.size();

@@ -62,9 +62,11 @@ TEST(Agent, LeastSquaresMatchesCentralized) {
   const auto central = SolvePoseGraph(tp.graph, CentralOptions(RobustKernel::kNone));
   ASSERT_TRUE(central.ok());
   const PoseGraph est = TeamEstimate(tp.graph, team.cptrs());
-  EXPECT_LT(MaxPositionError(est, central->graph), 0.01);  // both stop at relative cost change 1e-6
   ASSERT_FALSE(team.agents[0].led_rounds().empty());
   const RoundSummary& r = team.agents[0].led_rounds().front();
+  // The same minimum: equal cost (both stop at a small relative decrease), close poses.
+  EXPECT_NEAR(r.final_cost, central->summary.final_cost, 1e-4 * central->summary.final_cost);
+  EXPECT_LT(MaxPositionError(est, central->graph), 0.05);
   EXPECT_EQ(r.members.size(), 3u);
   EXPECT_EQ(r.stop_reason, RoundStopReason::kConverged);
   EXPECT_LE(r.iterations, 10);

@@ -10,11 +10,29 @@
 
 namespace chorus::distributed {
 
+// How stage 1 picks the inlier candidates among the frame transforms its loop closures imply.
+enum class FrameInitMethod {
+  // Pairwise consistency, then the largest consistent set (an exhaustive hypothesise-and-verify
+  // over the candidates): candidates j and k agree when they map the pose of j to the same
+  // place and orientation within the drift of the odometry *between* the two poses. Immune to
+  // a mutually consistent group of outliers (perceptual aliasing) as long as the true loop
+  // closures outnumber it, and tight for loop closures close along the path.
+  kConsensus,
+  // GNC-TLS averaging of the candidates with their uncertainty from the robot's first pose
+  // (the paper's method).
+  kAveraging,
+};
+
 struct FrameInitOptions {
-  // A robot accepts its transform to the global frame when robust pose averaging over the
-  // candidate transforms from its inter-robot loop closures finds at least this many inliers
-  // (paper: 3).
+  FrameInitMethod method = FrameInitMethod::kConsensus;
+  // A robot accepts its transform to the global frame when at least this many candidate
+  // transforms from its inter-robot loop closures agree (paper: 3).
   int min_inliers = 3;
+  // kConsensus: agreeing candidates count as independent evidence only when their own poses are
+  // at least this far apart along the robot's path (metres): the consecutive keyframes of one
+  // perceptual-aliasing event agree with each other but are one piece of evidence. The largest
+  // set is the one with the most independent members, and it must have min_inliers of them.
+  double min_separation_m = 5.0;
   // Robust single-pose averaging (GNC-TLS) settings.
   PoseAveragingOptions averaging;
   // A candidate's uncertainty is the loop closure's, propagated, plus the drift of this robot's
@@ -22,6 +40,8 @@ struct FrameInitOptions {
   //   sigma_t = translation_floor_m + translation_drift * s + |t_local_pose| * sigma_r,
   //   sigma_r = rotation_floor_rad + rotation_drift_rad_per_m * s,
   // s the odometry path length from the robot's first pose (VIO drifts ~1-2% of distance).
+  // kConsensus uses the same model with s the path length between the two poses compared, and
+  // accepts a pair within 3 sigma in both translation and rotation.
   double translation_floor_m = 0.5;
   double translation_drift = 0.02;
   double rotation_floor_rad = 0.02;
@@ -49,6 +69,11 @@ struct BackendOptions {
   double relative_change_tolerance_m = 0.2;
   // Iterations (one exchange of linear systems and steps) per least-squares solve at most.
   int max_solve_iterations = 50;
+  // Before GNC, solve least squares with every loop closure at weight 1 (at most
+  // min(max_solve_iterations, gnc.max_least_squares_iterations) iterations), as the centralized
+  // solver does. Off: GNC starts at the initial estimate (sensible when stage 1 aligned the
+  // robots' odometry, which is far more accurate than a least-squares fit to outliers).
+  bool initial_least_squares = false;
   // Iterations per round at most (the round then ends with stop reason kIterationLimit).
   int max_iterations_per_round = 1000;
   // Each robot eliminates its private poses (not shared with another robot's factors) whose

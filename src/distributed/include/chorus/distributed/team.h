@@ -34,8 +34,16 @@ enum class TeamInit {
 const char* ToString(TeamInit init);  // "global", "frame"
 bool FromString(const std::string& name, TeamInit* init);
 
+// A robot that hangs (neither computes nor answers) during [from_s, to_s) of simulated time.
+struct Outage {
+  RobotId robot;
+  double from_s = 0.0;
+  double to_s = 0.0;
+};
+
 struct TeamRunOptions {
   BackendOptions backend;
+  std::vector<Outage> outages;
   TeamInit init = TeamInit::kOdometryFrames;
   DriverOptions driver;
   // Simulated seconds at most, and quiet time (no round running or starting) that ends the run.
