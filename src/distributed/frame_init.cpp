@@ -1,10 +1,9 @@
 #include "frame_init.h"
 
-#include <algorithm>
-#include <cmath>
-
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
 
 #include "chorus/solver/pose_averaging.h"
 #include "linearize.h"
@@ -62,14 +61,13 @@ std::vector<size_t> LargestConsistentSet(const std::vector<Pose3>& candidates,
       // Drift along this robot's path between the two poses, plus (the neighbours' poses
       // carry their own drift) the distance between the places.
       if (j == k ||
-          Consistent(candidates[k], candidates[j], local_poses[j],
-                     std::abs(path_lengths[j] - path_lengths[k]) +
-                         ((candidates[j] * local_poses[j]).t - (candidates[k] * local_poses[k]).t)
-                             .norm(),
-                     options))
+          Consistent(
+              candidates[k], candidates[j], local_poses[j],
+              std::abs(path_lengths[j] - path_lengths[k]) +
+                  ((candidates[j] * local_poses[j]).t - (candidates[k] * local_poses[k]).t).norm(),
+              options))
         support.push_back(j);
-    const size_t independent =
-        IndependentCount(support, path_lengths, options.min_separation_m);
+    const size_t independent = IndependentCount(support, path_lengths, options.min_separation_m);
     if (independent > best_independent ||
         (independent == best_independent && support.size() > best.size())) {
       best_independent = independent;
@@ -96,8 +94,8 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
   }
   std::vector<Pose3> candidates;
   std::vector<Matrix6d> information;
-  std::vector<Pose3> local_poses;     // the own pose each candidate involves, local frame
-  std::vector<double> path_lengths;   // ... and its odometry path length
+  std::vector<Pose3> local_poses;    // the own pose each candidate involves, local frame
+  std::vector<double> path_lengths;  // ... and its odometry path length
   for (const Measurement& m : graph.measurements) {
     if (!m.IsInterRobot()) continue;
     const bool mine_is_from = m.from.robot == self;
