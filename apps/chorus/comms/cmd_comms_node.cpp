@@ -5,6 +5,7 @@
 // Control (stdin, one word per line): "stop" ends the run. Status (stdout): "drained" when every
 // reliable message it published has been acknowledged after the publishing time, "busy" when
 // that changes again.
+#include <chrono>
 #include <fcntl.h>
 #include <unistd.h>
 
@@ -159,7 +160,12 @@ std::function<int()> Setup(CLI::App& sub) {
           next_kf += 1.0 / w.keyframe_hz;
         }
         if (w.state_hz > 0 && now >= next_state) {
-          const uint64_t idx = t.Published("state", RobotId(0)) + 1;
+          // The state's "time" is the wall clock (microseconds), monotone across a restart of
+          // this process, unlike a publish counter: a receiver checks that what it gets never
+          // goes back in time.
+          const uint64_t idx = uint64_t(std::chrono::duration_cast<std::chrono::microseconds>(
+                                            std::chrono::system_clock::now().time_since_epoch())
+                                            .count());
           auto r = t.Publish("state", kAllRobots, comms_bench::MakePayload(a->id, 0, idx, kStateTag, w.state_bytes));
           if (!r.ok()) return Fail(cmd, r.status().ToString());
           next_state += 1.0 / w.state_hz;
