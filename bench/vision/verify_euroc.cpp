@@ -65,19 +65,20 @@ struct Errors {
 };
 
 void PrintRow(const std::string& label, const Errors& e) {
-  std::printf("| %s | %d/%d | %.3f | %.3f | %.3f | %.2f | %.2f | %.2f | %.0f | %.0f | %.3f | %.2f | %.1f |\n",
-              label.c_str(), e.verified, e.attempts, Percentile(e.rot_deg, 0.5),
-              Percentile(e.rot_deg, 0.9), Percentile(e.rot_deg, 1.0), Percentile(e.trans_cm, 0.5),
-              Percentile(e.trans_cm, 0.9), Percentile(e.trans_cm, 1.0),
-              Percentile(e.mono_inliers, 0.5), Percentile(e.inliers, 0.5),
-              Percentile(e.gt_rot_deg, 0.5), Percentile(e.gt_trans_cm, 0.5),
-              Percentile(e.time_ms, 0.5));
+  std::printf(
+      "| %s | %d/%d | %.3f | %.3f | %.3f | %.2f | %.2f | %.2f | %.0f | %.0f | %.3f | %.2f | %.1f "
+      "|\n",
+      label.c_str(), e.verified, e.attempts, Percentile(e.rot_deg, 0.5), Percentile(e.rot_deg, 0.9),
+      Percentile(e.rot_deg, 1.0), Percentile(e.trans_cm, 0.5), Percentile(e.trans_cm, 0.9),
+      Percentile(e.trans_cm, 1.0), Percentile(e.mono_inliers, 0.5), Percentile(e.inliers, 0.5),
+      Percentile(e.gt_rot_deg, 0.5), Percentile(e.gt_trans_cm, 0.5), Percentile(e.time_ms, 0.5));
 }
 
 void PrintHeader() {
-  std::printf("| pairs | verified | rot med (deg) | rot p90 | rot max | trans med (cm) | trans p90 | "
-              "trans max | mono inliers med | stereo inliers med | GT rot med (deg) | GT trans med "
-              "(cm) | time med (ms) |\n");
+  std::printf(
+      "| pairs | verified | rot med (deg) | rot p90 | rot max | trans med (cm) | trans p90 | "
+      "trans max | mono inliers med | stereo inliers med | GT rot med (deg) | GT trans med "
+      "(cm) | time med (ms) |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
 }
 
@@ -85,7 +86,10 @@ void PrintHeader() {
 
 int main(int argc, char** argv) {
   if (argc < 3) {
-    std::fprintf(stderr, "usage: %s EUROC_ROOT GT_TUM [--max-gap K] [--vocab V] [--lcd DIR] [--refine-iterations N]\n", argv[0]);
+    std::fprintf(stderr,
+                 "usage: %s EUROC_ROOT GT_TUM [--max-gap K] [--vocab V] [--lcd DIR] "
+                 "[--refine-iterations N]\n",
+                 argv[0]);
     return 2;
   }
   int max_gap = 30;
@@ -139,9 +143,10 @@ int main(int argc, char** argv) {
     kfs.push_back(std::move(*kf));
     T_world_sensor.push_back(T_wb * T_body_sensor);
   }
-  std::printf("%zu stereo keyframes, median %.0f 3D points each (rectified baseline %.4f m, fx %.1f)\n\n",
-              kfs.size(), Percentile(points, 0.5), builder->rectifier().baseline_m(),
-              builder->rectifier().rectified_camera().fx);
+  std::printf(
+      "%zu stereo keyframes, median %.0f 3D points each (rectified baseline %.4f m, fx %.1f)\n\n",
+      kfs.size(), Percentile(points, 0.5), builder->rectifier().baseline_m(),
+      builder->rectifier().rectified_camera().fx);
   Errors all;
   std::map<int, Errors> by_band;
   struct Worst {
@@ -173,9 +178,12 @@ int main(int argc, char** argv) {
   std::sort(worst.begin(), worst.end(), [](const Worst& x, const Worst& y) {
     return std::max(x.rot_deg, x.trans_cm) > std::max(y.rot_deg, y.trans_cm);
   });
-  std::printf("\nWorst verified pairs (max of rotation error in deg and translation error in cm):\n\n");
-  std::printf("| pair (i, i + k) | rot err (deg) | trans err (cm) | matches | mono inliers | 3D in both | "
-              "stereo inliers | mono seed won | RMS residual (cm) |\n|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "\nWorst verified pairs (max of rotation error in deg and translation error in cm):\n\n");
+  std::printf(
+      "| pair (i, i + k) | rot err (deg) | trans err (cm) | matches | mono inliers | 3D in both | "
+      "stereo inliers | mono seed won | RMS residual (cm) "
+      "|\n|---|---|---|---|---|---|---|---|---|\n");
   for (size_t w = 0; w < std::min<size_t>(worst.size(), 5); ++w) {
     const Worst& x = worst[w];
     std::printf("| (%zu, %zu) | %.3f | %.2f | %d | %d | %d | %d | %s | %.2f |\n", x.i, x.i + x.k,
@@ -200,7 +208,9 @@ int main(int argc, char** argv) {
       lk.push_back(std::move(*kf));
       lT.push_back(T_wb * T_body_sensor);
     }
-    std::printf("\n| loop-closure pair | status | rot err (deg) | trans err (cm) | GT rot (deg) | GT trans (cm) | matches | mono inliers | stereo inliers |\n");
+    std::printf(
+        "\n| loop-closure pair | status | rot err (deg) | trans err (cm) | GT rot (deg) | GT trans "
+        "(cm) | matches | mono inliers | stereo inliers |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|\n");
     for (int p = 0; p < 2; ++p) {
       auto res = VerifyKeyframes(lk[2 * p], lk[2 * p + 1], vo);

@@ -47,7 +47,8 @@ Fixture& F() {
     f.builder.emplace(*StereoKeyframeBuilder::Create(f.seq.left, f.seq.right, KeyframeOptions{}));
     auto orb = OrbExtractor::Create(OrbOptions{});
     std::vector<std::vector<Descriptor>> train;
-    for (const auto& fr : f.seq.frames) train.push_back(orb->Extract(*LoadGrayImage(fr.left_path))->descriptors);
+    for (const auto& fr : f.seq.frames)
+      train.push_back(orb->Extract(*LoadGrayImage(fr.left_path))->descriptors);
     f.voc.emplace(*Vocabulary::Train(train, VocabularyTrainOptions{}));
     f.left_raw = *LoadGrayImage(f.seq.frames[0].left_path);
     f.right_raw = *LoadGrayImage(f.seq.frames[0].right_path);
@@ -83,10 +84,10 @@ Fixture& F() {
   return f;
 }
 
-#define REQUIRE_FIXTURE(state)                                  \
-  if (!F().ok) {                                                \
+#define REQUIRE_FIXTURE(state)                                      \
+  if (!F().ok) {                                                    \
     state.SkipWithError("shared data not found (CHORUS_DATA_DIR)"); \
-    return;                                                     \
+    return;                                                         \
   }
 
 void BM_OrbExtract(benchmark::State& state) {
@@ -96,14 +97,16 @@ void BM_OrbExtract(benchmark::State& state) {
   if (o.cell_size_px == 0) o.fast_threshold = 20;  // OpenCV's defaults
   auto orb = OrbExtractor::Create(o);
   for (auto _ : state) benchmark::DoNotOptimize(orb->Extract(F().left_rect));
-  state.SetLabel(o.cell_size_px ? "1000 features, 64 px bucketing" : "1000 features, plain OpenCV ORB");
+  state.SetLabel(o.cell_size_px ? "1000 features, 64 px bucketing"
+                                : "1000 features, plain OpenCV ORB");
 }
 BENCHMARK(BM_OrbExtract)->Arg(64)->Arg(0)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
 void BM_Rectify(benchmark::State& state) {
   REQUIRE_FIXTURE(state);
   GrayImage l, r;
-  for (auto _ : state) benchmark::DoNotOptimize(F().builder->rectifier().Rectify(F().left_raw, F().right_raw, &l, &r));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(F().builder->rectifier().Rectify(F().left_raw, F().right_raw, &l, &r));
   state.SetLabel("752x480 pair");
 }
 BENCHMARK(BM_Rectify)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
@@ -126,7 +129,8 @@ void BM_StereoKeyframe(benchmark::State& state) {
   REQUIRE_FIXTURE(state);
   const auto& f = F();
   for (auto _ : state) {
-    benchmark::DoNotOptimize(f.builder->Build(GlobalPoseId(0, 0), 0, f.left_raw, f.right_raw, &*f.voc));
+    benchmark::DoNotOptimize(
+        f.builder->Build(GlobalPoseId(0, 0), 0, f.left_raw, f.right_raw, &*f.voc));
   }
   state.SetLabel("rectify + ORB + stereo + BoW");
 }
@@ -136,7 +140,8 @@ void BM_BowTransform(benchmark::State& state) {
   REQUIRE_FIXTURE(state);
   FeatureVector fv;
   const int level = F().voc->DefaultDirectIndexLevel();
-  for (auto _ : state) benchmark::DoNotOptimize(F().voc->Transform(F().kfs[0].descriptors, &fv, level));
+  for (auto _ : state)
+    benchmark::DoNotOptimize(F().voc->Transform(F().kfs[0].descriptors, &fv, level));
   state.SetLabel("1000 descriptors, k=10 L=5 (" + std::to_string(F().voc->num_words()) +
                  " words), with direct index (level " + std::to_string(level) + ")");
 }
@@ -150,7 +155,11 @@ void BM_DatabaseQuery(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(db.Query(F().kfs[1].bow, 50));
   state.SetLabel(std::to_string(n) + " entries, top 50");
 }
-BENCHMARK(BM_DatabaseQuery)->Arg(1000)->Arg(10000)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_DatabaseQuery)
+    ->Arg(1000)
+    ->Arg(10000)
+    ->MeasureProcessCPUTime()
+    ->Unit(benchmark::kMillisecond);
 
 void BM_Match(benchmark::State& state) {
   REQUIRE_FIXTURE(state);
@@ -158,9 +167,10 @@ void BM_Match(benchmark::State& state) {
   o.use_direct_index = state.range(0) != 0;
   size_t n = 0;
   for (auto _ : state) n = MatchKeyframes(F().lcd_a, F().lcd_b, o)->size();
-  const std::string di = "direct index (level " + std::to_string(F().voc->DefaultDirectIndexLevel()) + ")";
-  state.SetLabel((o.use_direct_index ? di : std::string("brute force")) +
-                 ", " + std::to_string(n) + " matches");
+  const std::string di =
+      "direct index (level " + std::to_string(F().voc->DefaultDirectIndexLevel()) + ")";
+  state.SetLabel((o.use_direct_index ? di : std::string("brute force")) + ", " + std::to_string(n) +
+                 " matches");
 }
 BENCHMARK(BM_Match)->Arg(1)->Arg(0)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
@@ -171,7 +181,8 @@ void BM_Verify(benchmark::State& state) {
   const Keyframe& b = which == 0 ? F().lcd_b : F().lcd_a;  // 1: unrelated places
   VerificationResult r;
   for (auto _ : state) r = *VerifyKeyframes(a, b, VerificationOptions{});
-  state.SetLabel(std::string(which == 0 ? "true loop closure: " : "unrelated views: ") + r.BriefReport());
+  state.SetLabel(std::string(which == 0 ? "true loop closure: " : "unrelated views: ") +
+                 r.BriefReport());
 }
 BENCHMARK(BM_Verify)->Arg(0)->Arg(1)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
 
@@ -199,7 +210,11 @@ void BM_VocabularyLoad(benchmark::State& state) {
   state.SetLabel(std::string(chorus ? "Chorus binary" : "DBoW2 .yml.gz (Kimera small)") + ", " +
                  std::to_string(words) + " words");
 }
-BENCHMARK(BM_VocabularyLoad)->Arg(0)->Arg(1)->MeasureProcessCPUTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_VocabularyLoad)
+    ->Arg(0)
+    ->Arg(1)
+    ->MeasureProcessCPUTime()
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -3,13 +3,13 @@
 // (vocabularies, keyframes). The reader never reads past its span: every Read* returns false
 // once the bytes run out, and the caller turns that into a Status naming the field.
 
+#include <zlib.h>
+
 #include <cstdint>
 #include <cstring>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <zlib.h>
 
 namespace chorus::vision {
 

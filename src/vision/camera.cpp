@@ -2,7 +2,6 @@
 
 #include <cmath>
 #include <filesystem>
-
 #include <opencv2/core.hpp>
 
 namespace chorus::vision {
@@ -64,23 +63,29 @@ Result<CameraCalibration> ReadEurocCameraYaml(const std::string& path) {
     if (model != "pinhole") {
       return ParseError(path + ": camera_model '" + model + "' is not supported (pinhole only)");
     }
-    const std::string dist = fs["distortion_model"].empty() ? "" : std::string(fs["distortion_model"]);
+    const std::string dist =
+        fs["distortion_model"].empty() ? "" : std::string(fs["distortion_model"]);
     if (dist != "radial-tangential" && dist != "radtan" && dist != "none") {
       return ParseError(path + ": distortion_model '" + dist +
                         "' is not supported (radial-tangential only)");
     }
-    CHORUS_ASSIGN_OR_RETURN(std::vector<double> res, ReadNumbers(fs["resolution"], path + ": resolution", 2));
-    CHORUS_ASSIGN_OR_RETURN(std::vector<double> k, ReadNumbers(fs["intrinsics"], path + ": intrinsics", 4));
+    CHORUS_ASSIGN_OR_RETURN(std::vector<double> res,
+                            ReadNumbers(fs["resolution"], path + ": resolution", 2));
+    CHORUS_ASSIGN_OR_RETURN(std::vector<double> k,
+                            ReadNumbers(fs["intrinsics"], path + ": intrinsics", 4));
     calib.intrinsics = {k[0], k[1], k[2], k[3], static_cast<int>(res[0]), static_cast<int>(res[1])};
     std::string why;
     if (!calib.intrinsics.IsValid(&why)) return ParseError(path + ": intrinsics: " + why);
     if (dist != "none") {
-      CHORUS_ASSIGN_OR_RETURN(std::vector<double> d, ReadNumbers(fs["distortion_coefficients"], path + ": distortion_coefficients", 4));
+      CHORUS_ASSIGN_OR_RETURN(
+          std::vector<double> d,
+          ReadNumbers(fs["distortion_coefficients"], path + ": distortion_coefficients", 4));
       calib.distortion = {d[0], d[1], d[2], d[3]};
     }
     const cv::FileNode t = fs["T_BS"];
     if (t.empty()) return ParseError(path + ": missing T_BS");
-    CHORUS_ASSIGN_OR_RETURN(std::vector<double> m, ReadNumbers(t["data"], path + ": T_BS.data", 16));
+    CHORUS_ASSIGN_OR_RETURN(std::vector<double> m,
+                            ReadNumbers(t["data"], path + ": T_BS.data", 16));
     Eigen::Matrix3d R;
     R << m[0], m[1], m[2], m[4], m[5], m[6], m[8], m[9], m[10];
     const Eigen::Vector3d tr(m[3], m[7], m[11]);

@@ -26,7 +26,8 @@ inline GrayImage FromMat(const cv::Mat& m) {
 // N x 32 CV_8U matrix of descriptors (copy).
 inline cv::Mat DescriptorsToMat(const std::vector<Descriptor>& d) {
   cv::Mat m(static_cast<int>(d.size()), kDescriptorBytes, CV_8UC1);
-  for (size_t i = 0; i < d.size(); ++i) std::memcpy(m.ptr<uint8_t>(static_cast<int>(i)), d[i].data(), kDescriptorBytes);
+  for (size_t i = 0; i < d.size(); ++i)
+    std::memcpy(m.ptr<uint8_t>(static_cast<int>(i)), d[i].data(), kDescriptorBytes);
   return m;
 }
 

@@ -1,11 +1,11 @@
 // Export to DBoW2's formats, so vocabularies trained by Chorus can be used by DBoW2-based systems
 // (ORB-SLAM, Kimera) and so the importers can be measured on full-size files.
 
+#include <zlib.h>
+
 #include <cstdio>
 #include <filesystem>
 #include <string>
-
-#include <zlib.h>
 
 #include "chorus/vision/vocabulary.h"
 
@@ -26,7 +26,8 @@ std::string Weight(float w) {
 }
 
 bool EndsWith(const std::string& s, const std::string& suffix) {
-  return s.size() >= suffix.size() && s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  return s.size() >= suffix.size() &&
+         s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
 // Writes `text` to `path`, gzip-compressed if the name ends in .gz; via a temporary file.
@@ -71,7 +72,8 @@ Status Vocabulary::SaveDbow2Yaml(const std::string& path) const {
   }
   s += "   words:\n";
   for (WordId w = 0; w < num_words(); ++w) {
-    s += "      - { wordId:" + std::to_string(w) + ", nodeId:" + std::to_string(node_of_word_[w]) + " }\n";
+    s += "      - { wordId:" + std::to_string(w) + ", nodeId:" + std::to_string(node_of_word_[w]) +
+         " }\n";
   }
   return WriteMaybeGz(path, s);
 }
@@ -81,11 +83,13 @@ Status Vocabulary::SaveDbow2Text(const std::string& path) const {
   WordId next_word = 0;
   for (NodeId i = 1; i < num_nodes(); ++i) {
     if (parent_[i] >= i) {
-      return FailedPrecondition(path + ": node " + std::to_string(i) +
-                                " precedes its parent; the DBoW2 text format cannot hold this tree");
+      return FailedPrecondition(
+          path + ": node " + std::to_string(i) +
+          " precedes its parent; the DBoW2 text format cannot hold this tree");
     }
     if (word_of_node_[i] != kNoWord && word_of_node_[i] != next_word++) {
-      return FailedPrecondition(path + ": word ids are not in node order; the DBoW2 text format "
+      return FailedPrecondition(path +
+                                ": word ids are not in node order; the DBoW2 text format "
                                 "would renumber them (use the YAML format)");
     }
   }

@@ -5,13 +5,13 @@
 // line numbers for error messages, and imports ORBvoc-sized vocabularies in seconds (DBoW2's own
 // YAML loader takes minutes). Any malformed value fails with "file:line: what".
 
+#include <zlib.h>
+
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <string_view>
-
-#include <zlib.h>
 
 #include "chorus/vision/vocabulary.h"
 
@@ -55,8 +55,10 @@ Result<std::string> ReadMaybeGz(const std::string& path) {
 }
 
 std::string_view Trim(std::string_view s) {
-  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t' || s.front() == '\r'))
+    s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r'))
+    s.remove_suffix(1);
   return s;
 }
 
@@ -100,7 +102,8 @@ bool ParseDescriptor(std::string_view s, Descriptor* d, int* count) {
 std::string Where(const std::string& path, int line) { return path + ":" + std::to_string(line); }
 
 // Splits "{ a:1, b:"x y", c:2. }" into key/value pairs (quotes removed).
-bool SplitFlowMap(std::string_view body, std::vector<std::pair<std::string_view, std::string_view>>* kv) {
+bool SplitFlowMap(std::string_view body,
+                  std::vector<std::pair<std::string_view, std::string_view>>* kv) {
   kv->clear();
   size_t i = 0;
   while (i < body.size()) {
@@ -156,18 +159,23 @@ Result<Vocabulary> Vocabulary::ImportDbow2Yaml(const std::string& path) {
       if (rest.empty() || rest.front() != '{') {
         return ParseError(Where(path, line_no) + ": expected '{' after '-'");
       }
-      if (section == Section::kHeader) return ParseError(Where(path, line_no) + ": entry outside nodes/words");
+      if (section == Section::kHeader)
+        return ParseError(Where(path, line_no) + ": entry outside nodes/words");
       entry.assign(rest);
       entry_line = line_no;
     } else {
       const size_t colon = line.find(':');
       if (colon == std::string_view::npos) {
-        return ParseError(Where(path, line_no) + ": cannot parse '" + std::string(line.substr(0, 40)) + "'");
+        return ParseError(Where(path, line_no) + ": cannot parse '" +
+                          std::string(line.substr(0, 40)) + "'");
       }
       const std::string_view key = Trim(line.substr(0, colon));
       const std::string_view value = Trim(line.substr(colon + 1));
-      int* target = key == "k" ? &k : key == "L" ? &L : key == "scoringType" ? &scoring
-                  : key == "weightingType" ? &weighting : nullptr;
+      int* target = key == "k"               ? &k
+                    : key == "L"             ? &L
+                    : key == "scoringType"   ? &scoring
+                    : key == "weightingType" ? &weighting
+                                             : nullptr;
       if (target != nullptr) {
         if (!ParseInt(value, target)) {
           return ParseError(Where(path, line_no) + ": bad integer for " + std::string(key));
@@ -204,9 +212,10 @@ Result<Vocabulary> Vocabulary::ImportDbow2Yaml(const std::string& path) {
         } else if (key == "descriptor") {
           int count = 0;
           if (!ParseDescriptor(value, &r.descriptor, &count)) {
-            return ParseError(Where(path, entry_line) + ": descriptor size mismatch or bad value: " +
-                              std::to_string(count) + " values, expected " +
-                              std::to_string(kDescriptorBytes) + " bytes (ORB)");
+            return ParseError(Where(path, entry_line) +
+                              ": descriptor size mismatch or bad value: " + std::to_string(count) +
+                              " values, expected " + std::to_string(kDescriptorBytes) +
+                              " bytes (ORB)");
           }
           found |= 8;
         }
@@ -224,14 +233,16 @@ Result<Vocabulary> Vocabulary::ImportDbow2Yaml(const std::string& path) {
         if (key == "wordId") found |= ParseInt(value, &w) ? 1 : 4;
         if (key == "nodeId") found |= ParseInt(value, &n) ? 2 : 4;
       }
-      if (found != 3) return ParseError(Where(path, entry_line) + ": word entry needs wordId and nodeId");
+      if (found != 3)
+        return ParseError(Where(path, entry_line) + ": word entry needs wordId and nodeId");
       word_pairs.emplace_back(w, n);
     }
     entry.clear();
   }
   if (!entry.empty()) return ParseError(Where(path, entry_line) + ": file ends inside an entry");
   if (k < 0 || L < 0 || scoring < 0 || weighting < 0) {
-    return ParseError(path + ": missing k, L, scoringType or weightingType (not a DBoW2 vocabulary?)");
+    return ParseError(path +
+                      ": missing k, L, scoringType or weightingType (not a DBoW2 vocabulary?)");
   }
   if (weighting > 3 || scoring > 5) return ParseError(path + ": unknown weighting or scoring type");
   // Words may be listed in any order: place them by id, each id exactly once.

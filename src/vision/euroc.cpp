@@ -22,7 +22,8 @@ Result<std::map<int64_t, std::string>> ReadCameraCsv(const std::filesystem::path
     if (line.empty() || line[0] == '#') continue;
     const size_t comma = line.find(',');
     if (comma == std::string::npos) {
-      return ParseError(csv.string() + ":" + std::to_string(line_no) + ": expected 'timestamp,file'");
+      return ParseError(csv.string() + ":" + std::to_string(line_no) +
+                        ": expected 'timestamp,file'");
     }
     int64_t t = 0;
     const auto res = std::from_chars(line.data(), line.data() + comma, t);

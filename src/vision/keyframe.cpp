@@ -140,7 +140,8 @@ Result<Keyframe> DecodeKeyframe(std::span<const uint8_t> bytes, const std::strin
     return fail("unsupported keyframe version " + std::to_string(version), 4);
   }
   if (flags & ~(kHasPoints | kHasBow | kHasDirectIndex)) return fail("unknown flags", 6);
-  if (!CheckTrailingCrc(bytes)) return fail("checksum mismatch (corrupt or truncated)", bytes.size());
+  if (!CheckTrailingCrc(bytes))
+    return fail("checksum mismatch (corrupt or truncated)", bytes.size());
   // The reader must stop before the CRC: parse the body only.
   ByteReader body(bytes.subspan(0, bytes.size() - 4));
   body.Bytes(magic, 4);
@@ -165,9 +166,14 @@ Result<Keyframe> DecodeKeyframe(std::span<const uint8_t> bytes, const std::strin
     return fail("T_body_sensor quaternion is not unit", 28);
   }
   kf.T_body_sensor = Pose3(q, Eigen::Vector3d(v[0], v[1], v[2]));
-  kf.camera = {v[7], v[8], v[9], v[10], static_cast<int>(std::min<uint32_t>(width, 1u << 20)),
+  kf.camera = {v[7],
+               v[8],
+               v[9],
+               v[10],
+               static_cast<int>(std::min<uint32_t>(width, 1u << 20)),
                static_cast<int>(std::min<uint32_t>(height, 1u << 20))};
-  if (n > kMaxFeatures) return fail("feature count " + std::to_string(n) + " exceeds 2^20", body.position());
+  if (n > kMaxFeatures)
+    return fail("feature count " + std::to_string(n) + " exceeds 2^20", body.position());
   const uint64_t per_feature = kKeypointBytes + kDescriptorBytes + 12;
   if (!body.CanHold(n, per_feature)) {
     return fail(std::to_string(n) + " features announced, bytes end sooner", body.position());
@@ -188,7 +194,8 @@ Result<Keyframe> DecodeKeyframe(std::span<const uint8_t> bytes, const std::strin
   }
   if (flags & kHasPoints) {
     std::vector<uint8_t> bitmap((n + 7) / 8, 0);
-    if (!body.Bytes(bitmap.data(), bitmap.size())) return fail("truncated point bitmap", body.position());
+    if (!body.Bytes(bitmap.data(), bitmap.size()))
+      return fail("truncated point bitmap", body.position());
     const float nan = std::numeric_limits<float>::quiet_NaN();
     kf.points_3d.assign(n, Eigen::Vector3f::Constant(nan));
     for (size_t i = 0; i < n; ++i) {
@@ -223,7 +230,8 @@ Result<Keyframe> DecodeKeyframe(std::span<const uint8_t> bytes, const std::strin
       fv.offsets[i + 1] = fv.offsets[i] + c;
     }
     const uint32_t total = fv.offsets.back();
-    if (total > n || !body.CanHold(total, 4)) return fail("bad direct index length", body.position());
+    if (total > n || !body.CanHold(total, 4))
+      return fail("bad direct index length", body.position());
     fv.features.resize(total);
     for (uint32_t& f : fv.features) body.U32(&f);
   }

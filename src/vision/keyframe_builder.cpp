@@ -4,9 +4,8 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <sstream>
-
 #include <opencv2/calib3d.hpp>
+#include <sstream>
 
 #include "cv_bridge.h"
 
@@ -28,7 +27,8 @@ Keyframe StartKeyframe(GlobalPoseId id, int64_t t_ns, const PinholeCamera& camer
   kf.keypoints = std::move(features.keypoints);
   kf.descriptors = std::move(features.descriptors);
   kf.bearings.reserve(kf.keypoints.size());
-  for (const Keypoint& k : kf.keypoints) kf.bearings.push_back(camera.Bearing(k.x, k.y).cast<float>());
+  for (const Keypoint& k : kf.keypoints)
+    kf.bearings.push_back(camera.Bearing(k.x, k.y).cast<float>());
   return kf;
 }
 
@@ -78,9 +78,9 @@ bool KeyframeOptions::IsValid(std::string* why) const {
 
 std::string KeyframeBuildSummary::BriefReport() const {
   std::ostringstream os;
-  os << features << " features (" << orb.occupied_cells << "/" << orb.cells << " cells), "
-     << points << " with 3D points; extract " << extract_s * 1e3 << " ms, depth "
-     << depth_s * 1e3 << " ms, BoW " << bow_s * 1e3 << " ms";
+  os << features << " features (" << orb.occupied_cells << "/" << orb.cells << " cells), " << points
+     << " with 3D points; extract " << extract_s * 1e3 << " ms, depth " << depth_s * 1e3
+     << " ms, BoW " << bow_s * 1e3 << " ms";
   return os.str();
 }
 
@@ -100,9 +100,8 @@ Result<StereoKeyframeBuilder> StereoKeyframeBuilder::Create(const CameraCalibrat
   return StereoKeyframeBuilder(std::move(rect), std::move(orb), options);
 }
 
-Result<Keyframe> StereoKeyframeBuilder::Build(GlobalPoseId id, int64_t t_ns,
-                                              const GrayImage& left, const GrayImage& right,
-                                              const Vocabulary* vocabulary,
+Result<Keyframe> StereoKeyframeBuilder::Build(GlobalPoseId id, int64_t t_ns, const GrayImage& left,
+                                              const GrayImage& right, const Vocabulary* vocabulary,
                                               KeyframeBuildSummary* summary) const {
   KeyframeBuildSummary s;
   auto t0 = std::chrono::steady_clock::now();
@@ -113,10 +112,10 @@ Result<Keyframe> StereoKeyframeBuilder::Build(GlobalPoseId id, int64_t t_ns,
   CHORUS_ASSIGN_OR_RETURN(Features fl, orb_.Extract(left_rect, &s.orb));
   s.extract_s = SecondsSince(t0);
   t0 = std::chrono::steady_clock::now();
-  CHORUS_ASSIGN_OR_RETURN(std::vector<Eigen::Vector3f> points,
-                          MatchStereo(fl, left_rect, right_rect, rectifier_.rectified_camera(),
-                                      rectifier_.baseline_m(), options_.orb, options_.stereo,
-                                      &s.stereo));
+  CHORUS_ASSIGN_OR_RETURN(
+      std::vector<Eigen::Vector3f> points,
+      MatchStereo(fl, left_rect, right_rect, rectifier_.rectified_camera(), rectifier_.baseline_m(),
+                  options_.orb, options_.stereo, &s.stereo));
   s.depth_s += SecondsSince(t0);
   Keyframe kf = StartKeyframe(id, t_ns, rectifier_.rectified_camera(), rectifier_.T_body_rect(),
                               std::move(fl));
@@ -129,8 +128,7 @@ Result<Keyframe> StereoKeyframeBuilder::Build(GlobalPoseId id, int64_t t_ns,
 Result<Keyframe> BuildRgbdKeyframe(GlobalPoseId id, int64_t t_ns, const GrayImage& color,
                                    const DepthImage& depth, const PinholeCamera& camera,
                                    const Pose3& T_body_camera, const Vocabulary* vocabulary,
-                                   const KeyframeOptions& options,
-                                   KeyframeBuildSummary* summary) {
+                                   const KeyframeOptions& options, KeyframeBuildSummary* summary) {
   std::string why;
   if (!options.IsValid(&why)) return InvalidArgument("KeyframeOptions: " + why);
   if (!camera.IsValid(&why)) return InvalidArgument("RGB-D camera: " + why);
@@ -182,8 +180,7 @@ Result<Keyframe> BuildRgbdKeyframe(GlobalPoseId id, int64_t t_ns, const GrayImag
 Result<Keyframe> BuildMonoKeyframe(GlobalPoseId id, int64_t t_ns, const GrayImage& image,
                                    const PinholeCamera& camera, const RadTanDistortion& distortion,
                                    const Pose3& T_body_camera, const Vocabulary* vocabulary,
-                                   const KeyframeOptions& options,
-                                   KeyframeBuildSummary* summary) {
+                                   const KeyframeOptions& options, KeyframeBuildSummary* summary) {
   std::string why;
   if (!options.IsValid(&why)) return InvalidArgument("KeyframeOptions: " + why);
   if (!camera.IsValid(&why)) return InvalidArgument("camera: " + why);
@@ -196,8 +193,10 @@ Result<Keyframe> BuildMonoKeyframe(GlobalPoseId id, int64_t t_ns, const GrayImag
   if (!distortion.IsZero() && kf.size() > 0) {
     std::vector<cv::Point2f> px, norm;
     for (const Keypoint& k : kf.keypoints) px.emplace_back(k.x, k.y);
-    const cv::Mat K = (cv::Mat_<double>(3, 3) << camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
-    const cv::Mat D = (cv::Mat_<double>(1, 4) << distortion.k1, distortion.k2, distortion.p1, distortion.p2);
+    const cv::Mat K =
+        (cv::Mat_<double>(3, 3) << camera.fx, 0, camera.cx, 0, camera.fy, camera.cy, 0, 0, 1);
+    const cv::Mat D =
+        (cv::Mat_<double>(1, 4) << distortion.k1, distortion.k2, distortion.p1, distortion.p2);
     cv::undistortPoints(px, norm, K, D);
     for (size_t i = 0; i < kf.size(); ++i) {
       kf.bearings[i] = Eigen::Vector3f(norm[i].x, norm[i].y, 1.f).normalized();

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-
 #include <opencv2/features2d.hpp>
 
 #include "cv_bridge.h"
@@ -35,8 +34,8 @@ Result<OrbExtractor> OrbExtractor::Create(const OrbOptions& options) {
 namespace {
 
 cv::Ptr<cv::ORB> MakeOrb(const OrbOptions& o, int n, int fast_threshold) {
-  return cv::ORB::create(n, static_cast<float>(o.scale_factor), o.num_levels, o.edge_threshold,
-                         0, 2, cv::ORB::HARRIS_SCORE, o.patch_size, fast_threshold);
+  return cv::ORB::create(n, static_cast<float>(o.scale_factor), o.num_levels, o.edge_threshold, 0,
+                         2, cv::ORB::HARRIS_SCORE, o.patch_size, fast_threshold);
 }
 
 struct Grid {
@@ -141,7 +140,8 @@ Result<Features> OrbExtractor::Extract(const GrayImage& image, OrbSummary* summa
     return InternalError(std::string("ORB description failed: ") + e.what());
   }
   Features out;
-  if (!kept.empty() && (desc.rows != static_cast<int>(kept.size()) || desc.cols != kDescriptorBytes)) {
+  if (!kept.empty() &&
+      (desc.rows != static_cast<int>(kept.size()) || desc.cols != kDescriptorBytes)) {
     return InternalError("ORB returned " + std::to_string(desc.rows) + " descriptors for " +
                          std::to_string(kept.size()) + " keypoints");
   }
@@ -157,7 +157,8 @@ Result<Features> OrbExtractor::Extract(const GrayImage& image, OrbSummary* summa
     kp.response = k.response;
     kp.octave = static_cast<uint8_t>(std::clamp(k.octave, 0, 255));
     out.keypoints.push_back(kp);
-    std::memcpy(out.descriptors[i].data(), desc.ptr<uint8_t>(static_cast<int>(i)), kDescriptorBytes);
+    std::memcpy(out.descriptors[i].data(), desc.ptr<uint8_t>(static_cast<int>(i)),
+                kDescriptorBytes);
     occupied[grid.CellOf(k.pt)] = 1;
   }
   s.kept = static_cast<int>(out.size());

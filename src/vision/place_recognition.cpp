@@ -18,10 +18,14 @@ bool PlaceRecognitionOptions::IsValid(std::string* why) const {
 
 const char* ToString(PlaceQuerySummary::Outcome outcome) {
   switch (outcome) {
-    case PlaceQuerySummary::Outcome::kCandidates: return "candidates";
-    case PlaceQuerySummary::Outcome::kNoCandidates: return "no-candidates";
-    case PlaceQuerySummary::Outcome::kNoPrevious: return "no-previous-keyframe";
-    case PlaceQuerySummary::Outcome::kLowNormalizer: return "low-normalizer";
+    case PlaceQuerySummary::Outcome::kCandidates:
+      return "candidates";
+    case PlaceQuerySummary::Outcome::kNoCandidates:
+      return "no-candidates";
+    case PlaceQuerySummary::Outcome::kNoPrevious:
+      return "no-previous-keyframe";
+    case PlaceQuerySummary::Outcome::kLowNormalizer:
+      return "low-normalizer";
   }
   return "unknown";
 }

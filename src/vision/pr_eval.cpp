@@ -55,7 +55,8 @@ PrEvaluation EvaluatePr(const std::vector<PrSample>& samples) {
   return e;
 }
 
-Status ValidateGroundTruth(const GroundTruthMatrix& gt, size_t num_images, const std::string& where) {
+Status ValidateGroundTruth(const GroundTruthMatrix& gt, size_t num_images,
+                           const std::string& where) {
   if (gt.size() != num_images) {
     return InvalidArgument(where + ": ground-truth matrix has " + std::to_string(gt.size()) +
                            " rows for " + std::to_string(num_images) + " images");

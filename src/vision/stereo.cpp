@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -63,14 +62,15 @@ Result<StereoRectifier> StereoRectifier::Create(const CameraCalibration& left,
   s.left_ = left;
   s.right_ = right;
   s.camera_ = {P1.at<double>(0, 0), P1.at<double>(1, 1), P1.at<double>(0, 2),
-               P1.at<double>(1, 2), size.width, size.height};
+               P1.at<double>(1, 2), size.width,          size.height};
   s.baseline_m_ = -P2.at<double>(0, 3) / P2.at<double>(0, 0);
   for (int r = 0; r < 3; ++r) {
     for (int c = 0; c < 3; ++c) s.R_left_rect_(r, c) = R1.at<double>(c, r);  // R1^T
   }
   if (!(s.baseline_m_ > 0) || !s.camera_.IsValid(&why)) {
-    return InvalidArgument("stereo rectification gave a degenerate pair (is the right camera on "
-                           "the right?)");
+    return InvalidArgument(
+        "stereo rectification gave a degenerate pair (is the right camera on "
+        "the right?)");
   }
   s.maps_ = maps;
   return s;
@@ -80,15 +80,15 @@ Pose3 StereoRectifier::T_body_rect() const {
   return left_.T_body_camera * Pose3(Eigen::Matrix3d(R_left_rect_), Eigen::Vector3d::Zero());
 }
 
-Status StereoRectifier::Rectify(const GrayImage& left, const GrayImage& right,
-                                GrayImage* left_rect, GrayImage* right_rect) const {
+Status StereoRectifier::Rectify(const GrayImage& left, const GrayImage& right, GrayImage* left_rect,
+                                GrayImage* right_rect) const {
   CHORUS_RETURN_IF_ERROR(left.Validate("stereo left image"));
   CHORUS_RETURN_IF_ERROR(right.Validate("stereo right image"));
   if (left.width != camera_.width || left.height != camera_.height ||
       right.width != camera_.width || right.height != camera_.height) {
     return InvalidArgument("stereo images are " + std::to_string(left.width) + "x" +
-                           std::to_string(left.height) + " / " + std::to_string(right.width) +
-                           "x" + std::to_string(right.height) + ", calibration is " +
+                           std::to_string(left.height) + " / " + std::to_string(right.width) + "x" +
+                           std::to_string(right.height) + ", calibration is " +
                            std::to_string(camera_.width) + "x" + std::to_string(camera_.height));
   }
   cv::Mat l, r;
@@ -192,8 +192,7 @@ bool Zncc(const GrayImage& L, const GrayImage& R, int xl, int y, int x_lo, int x
 Result<std::vector<Eigen::Vector3f>> MatchStereo(const Features& left, const GrayImage& left_rect,
                                                  const GrayImage& right_rect,
                                                  const PinholeCamera& cam, double baseline_m,
-                                                 const OrbOptions& orb,
-                                                 const StereoMatchOptions& o,
+                                                 const OrbOptions& orb, const StereoMatchOptions& o,
                                                  StereoMatchSummary* summary) {
   std::string why;
   if (!o.IsValid(&why)) return InvalidArgument("StereoMatchOptions: " + why);

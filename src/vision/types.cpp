@@ -5,8 +5,8 @@
 
 namespace chorus::vision {
 
-Result<std::vector<Descriptor>> DescriptorsFromBytes(const uint8_t* data, size_t rows,
-                                                     size_t cols, const std::string& where) {
+Result<std::vector<Descriptor>> DescriptorsFromBytes(const uint8_t* data, size_t rows, size_t cols,
+                                                     const std::string& where) {
   if (cols != static_cast<size_t>(kDescriptorBytes)) {
     return InvalidArgument(where + ": descriptors have " + std::to_string(cols) +
                            " bytes, expected " + std::to_string(kDescriptorBytes) + " (ORB)");
@@ -71,8 +71,8 @@ Status FeatureVector::Validate(size_t num_features, const std::string& where) co
   }
   for (uint32_t f : features) {
     if (f >= num_features) {
-      return ParseError(where + ": direct index refers to feature " + std::to_string(f) +
-                        " of " + std::to_string(num_features));
+      return ParseError(where + ": direct index refers to feature " + std::to_string(f) + " of " +
+                        std::to_string(num_features));
     }
   }
   return Status::Ok();

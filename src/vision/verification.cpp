@@ -1,37 +1,46 @@
 #include "chorus/vision/verification.h"
 
+#include <Eigen/SVD>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <sstream>
-
-#include <Eigen/SVD>
 #include <opengv/point_cloud/PointCloudAdapter.hpp>
 #include <opengv/relative_pose/CentralRelativeAdapter.hpp>
 #include <opengv/sac/Ransac.hpp>
 #include <opengv/sac_problems/point_cloud/PointCloudSacProblem.hpp>
 #include <opengv/sac_problems/relative_pose/CentralRelativePoseSacProblem.hpp>
+#include <sstream>
 
 namespace chorus::vision {
 
 const char* ToString(VerificationMode mode) {
   switch (mode) {
-    case VerificationMode::kMonoThenStereo: return "mono+stereo";
-    case VerificationMode::kMonoOnly: return "mono";
+    case VerificationMode::kMonoThenStereo:
+      return "mono+stereo";
+    case VerificationMode::kMonoOnly:
+      return "mono";
   }
   return "unknown";
 }
 
 const char* ToString(VerificationStatus status) {
   switch (status) {
-    case VerificationStatus::kVerified: return "verified";
-    case VerificationStatus::kTooFewFeatures: return "too-few-features";
-    case VerificationStatus::kTooFewMatches: return "too-few-matches";
-    case VerificationStatus::kMonoFailed: return "mono-ransac-failed";
-    case VerificationStatus::kTooFewMonoInliers: return "too-few-mono-inliers";
-    case VerificationStatus::kTooFewPoints: return "too-few-3d-points";
-    case VerificationStatus::kStereoFailed: return "stereo-ransac-failed";
-    case VerificationStatus::kTooFewStereoInliers: return "too-few-stereo-inliers";
+    case VerificationStatus::kVerified:
+      return "verified";
+    case VerificationStatus::kTooFewFeatures:
+      return "too-few-features";
+    case VerificationStatus::kTooFewMatches:
+      return "too-few-matches";
+    case VerificationStatus::kMonoFailed:
+      return "mono-ransac-failed";
+    case VerificationStatus::kTooFewMonoInliers:
+      return "too-few-mono-inliers";
+    case VerificationStatus::kTooFewPoints:
+      return "too-few-3d-points";
+    case VerificationStatus::kStereoFailed:
+      return "stereo-ransac-failed";
+    case VerificationStatus::kTooFewStereoInliers:
+      return "too-few-stereo-inliers";
   }
   return "unknown";
 }
@@ -44,7 +53,8 @@ bool VerificationOptions::IsValid(std::string* why) const {
   std::string w;
   if (!matching.IsValid(&w)) return fail("matching: " + w);
   if (!(mono_threshold > 0 && mono_threshold < 2)) return fail("mono_threshold must be in (0, 2)");
-  if (mono_max_iterations < 1 || stereo_max_iterations < 1) return fail("RANSAC iterations must be >= 1");
+  if (mono_max_iterations < 1 || stereo_max_iterations < 1)
+    return fail("RANSAC iterations must be >= 1");
   if (!(mono_probability > 0 && mono_probability < 1 && stereo_probability > 0 &&
         stereo_probability < 1)) {
     return fail("RANSAC probabilities must be in (0, 1)");
@@ -68,8 +78,8 @@ bool VerificationOptions::IsValid(std::string* why) const {
 
 std::string VerificationResult::BriefReport() const {
   std::ostringstream os;
-  os << ToString(status) << ": " << num_matches << " matches, " << mono_inliers
-     << " mono inliers, " << stereo_inliers << " stereo inliers";
+  os << ToString(status) << ": " << num_matches << " matches, " << mono_inliers << " mono inliers, "
+     << stereo_inliers << " stereo inliers";
   if (verified()) {
     os << ", |t| = " << T_a_b.t.norm() << (metric ? " m" : " (unit)") << ", "
        << RotationAngle(T_a_b.R()) * 180.0 / M_PI << " deg";
@@ -94,8 +104,8 @@ class ScaledStereoProblem : public StereoProblemBase {
   void getSelectedDistancesToModel(const model_t& model, const std::vector<int>& indices,
                                    std::vector<double>& scores) const override {
     for (int i : indices) {
-      const Eigen::Vector3d e = _adapter.getPoint1(i) -
-                                (model.block<3, 3>(0, 0) * _adapter.getPoint2(i) + model.col(3));
+      const Eigen::Vector3d e =
+          _adapter.getPoint1(i) - (model.block<3, 3>(0, 0) * _adapter.getPoint2(i) + model.col(3));
       scores.push_back(e.norm() * inv_threshold_[i]);
     }
   }
@@ -105,9 +115,9 @@ class ScaledStereoProblem : public StereoProblemBase {
 };
 
 struct Correspondences {
-  opengv::points_t pa, pb;           // 3D points (a and b frames)
-  std::vector<double> inv_threshold; // 1 / stereo threshold
-  std::vector<int> match;            // index into the mono-inlier match list
+  opengv::points_t pa, pb;            // 3D points (a and b frames)
+  std::vector<double> inv_threshold;  // 1 / stereo threshold
+  std::vector<int> match;             // index into the mono-inlier match list
 };
 
 double NormalizedError(const Correspondences& c, size_t i, const Eigen::Matrix3d& R,
@@ -141,9 +151,10 @@ Eigen::Matrix3d PointCovariance(const Eigen::Vector3d& p, const VerificationOpti
 // Mahalanobis distance < chi2_threshold. Returns the final inliers; `info` receives the
 // information matrix of the last inlier set and `chi2` its total chi-square.
 std::vector<int> RefineMahalanobis(const Correspondences& c, const std::vector<Eigen::Matrix3d>& Sa,
-                                   const std::vector<Eigen::Matrix3d>& Sb, const std::vector<int>& seed,
-                                   const VerificationOptions& o, Eigen::Matrix3d* R,
-                                   Eigen::Vector3d* t, Matrix6d* info, double* chi2) {
+                                   const std::vector<Eigen::Matrix3d>& Sb,
+                                   const std::vector<int>& seed, const VerificationOptions& o,
+                                   Eigen::Matrix3d* R, Eigen::Vector3d* t, Matrix6d* info,
+                                   double* chi2) {
   const size_t n = c.pa.size();
   std::vector<Eigen::Matrix3d> W(n);
   std::vector<double> d2(n);
@@ -334,7 +345,8 @@ Result<VerificationResult> VerifyKeyframes(const Keyframe& a, const Keyframe& b,
   double chi2 = 0;
   best = RefineMahalanobis(c, Sa, Sb, best, o, &R, &t, &info, &chi2);
   r.stereo_inliers = static_cast<int>(best.size());
-  if (r.stereo_inliers < o.min_stereo_inliers) return done(VerificationStatus::kTooFewStereoInliers, "");
+  if (r.stereo_inliers < o.min_stereo_inliers)
+    return done(VerificationStatus::kTooFewStereoInliers, "");
   r.T_a_b = Pose3(ProjectToSO3(R), t);
   r.metric = true;
   double sq = 0;

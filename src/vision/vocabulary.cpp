@@ -8,29 +8,39 @@ namespace chorus::vision {
 
 const char* ToString(WeightingType type) {
   switch (type) {
-    case WeightingType::kTfIdf: return "tf-idf";
-    case WeightingType::kTf: return "tf";
-    case WeightingType::kIdf: return "idf";
-    case WeightingType::kBinary: return "binary";
+    case WeightingType::kTfIdf:
+      return "tf-idf";
+    case WeightingType::kTf:
+      return "tf";
+    case WeightingType::kIdf:
+      return "idf";
+    case WeightingType::kBinary:
+      return "binary";
   }
   return "unknown";
 }
 
 const char* ToString(ScoringType type) {
   switch (type) {
-    case ScoringType::kL1: return "L1";
-    case ScoringType::kL2: return "L2";
-    case ScoringType::kChiSquare: return "chi-square";
-    case ScoringType::kKl: return "KL";
-    case ScoringType::kBhattacharyya: return "Bhattacharyya";
-    case ScoringType::kDotProduct: return "dot-product";
+    case ScoringType::kL1:
+      return "L1";
+    case ScoringType::kL2:
+      return "L2";
+    case ScoringType::kChiSquare:
+      return "chi-square";
+    case ScoringType::kKl:
+      return "KL";
+    case ScoringType::kBhattacharyya:
+      return "Bhattacharyya";
+    case ScoringType::kDotProduct:
+      return "dot-product";
   }
   return "unknown";
 }
 
 bool FromString(const std::string& name, WeightingType* type) {
-  for (WeightingType t : {WeightingType::kTfIdf, WeightingType::kTf, WeightingType::kIdf,
-                          WeightingType::kBinary}) {
+  for (WeightingType t :
+       {WeightingType::kTfIdf, WeightingType::kTf, WeightingType::kIdf, WeightingType::kBinary}) {
     if (name == ToString(t)) {
       *type = t;
       return true;
@@ -41,9 +51,12 @@ bool FromString(const std::string& name, WeightingType* type) {
 
 const char* ToString(VocabularyFormat format) {
   switch (format) {
-    case VocabularyFormat::kChorusBinary: return "chorus-binary";
-    case VocabularyFormat::kDbow2Yaml: return "dbow2-yaml";
-    case VocabularyFormat::kDbow2Text: return "dbow2-text";
+    case VocabularyFormat::kChorusBinary:
+      return "chorus-binary";
+    case VocabularyFormat::kDbow2Yaml:
+      return "dbow2-yaml";
+    case VocabularyFormat::kDbow2Text:
+      return "dbow2-text";
   }
   return "unknown";
 }
@@ -55,8 +68,7 @@ constexpr int kMaxBranching = 1 << 16;
 constexpr size_t kMaxNodes = size_t{1} << 27;  // 134M nodes (ORBvoc.txt has ~1.1M)
 }  // namespace
 
-Result<Vocabulary> Vocabulary::FromNodes(int k, int L, WeightingType weighting,
-                                         ScoringType scoring,
+Result<Vocabulary> Vocabulary::FromNodes(int k, int L, WeightingType weighting, ScoringType scoring,
                                          const std::vector<NodeRecord>& nodes,
                                          const std::vector<NodeId>& words,
                                          const std::string& where) {
@@ -203,8 +215,8 @@ BowVector Vocabulary::Transform(const std::vector<Descriptor>& descriptors,
   for (uint32_t i = 0; i < descriptors.size(); ++i) {
     float w = 0.f;
     NodeId node = 0;
-    const WordId word = Transform(descriptors[i], &w, direct_index ? &node : nullptr,
-                                  direct_index_level);
+    const WordId word =
+        Transform(descriptors[i], &w, direct_index ? &node : nullptr, direct_index_level);
     if (w <= 0.f) continue;  // stop word (idf 0): DBoW2 drops it
     raw.push_back({word, w});
     if (direct_index) di.emplace_back(node, i);

@@ -83,8 +83,8 @@ Result<Vocabulary> Vocabulary::FromBytes(std::span<const uint8_t> bytes,
   }
   if (num_nodes < 2) return ParseError(source + ": vocabulary has no nodes");
   // Size check before any allocation: a hostile count cannot make us allocate gigabytes.
-  const uint64_t expected = r.position() + uint64_t{num_nodes - 1} * kNodeBytes +
-                            uint64_t{num_words} * 4 + 4;
+  const uint64_t expected =
+      r.position() + uint64_t{num_nodes - 1} * kNodeBytes + uint64_t{num_words} * 4 + 4;
   if (bytes.size() != expected) {
     return ParseError(source + ": size " + std::to_string(bytes.size()) + " bytes, header says " +
                       std::to_string(expected) + " (truncated or corrupt)");
@@ -115,7 +115,8 @@ Status Vocabulary::Save(const std::string& path) const {
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) return IoError(path + ": cannot open for writing");
-    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+    out.write(reinterpret_cast<const char*>(bytes.data()),
+              static_cast<std::streamsize>(bytes.size()));
     if (!out) return IoError(path + ": write failed");
   }
   std::error_code ec;

@@ -36,8 +36,10 @@ bool VocabularyTrainOptions::IsValid(std::string* why) const {
 
 const char* ToString(VocabularyTrainSummary::StopReason reason) {
   switch (reason) {
-    case VocabularyTrainSummary::StopReason::kConverged: return "converged";
-    case VocabularyTrainSummary::StopReason::kIterationLimit: return "iteration-limit";
+    case VocabularyTrainSummary::StopReason::kConverged:
+      return "converged";
+    case VocabularyTrainSummary::StopReason::kIterationLimit:
+      return "iteration-limit";
   }
   return "unknown";
 }
@@ -219,7 +221,8 @@ Result<Vocabulary> Vocabulary::Train(const std::vector<std::vector<Descriptor>>&
     for (const Descriptor& d : image) all.push_back(&d);
   }
   if (all.empty()) return InvalidArgument("vocabulary training: no descriptors");
-  if (all.size() > (size_t{1} << 31)) return InvalidArgument("vocabulary training: too many descriptors");
+  if (all.size() > (size_t{1} << 31))
+    return InvalidArgument("vocabulary training: too many descriptors");
   VocabularyTrainer trainer(all, options);
   trainer.Run();
   const size_t n = trainer.parents_.size();

@@ -8,7 +8,8 @@ namespace {
 std::function<int()> Setup(CLI::App& sub) {
   sub.require_subcommand(1);
   CLI::App* pr = sub.add_subcommand(
-      "pr", "Precision/recall of place recognition on an image sequence with a ground-truth matrix");
+      "pr",
+      "Precision/recall of place recognition on an image sequence with a ground-truth matrix");
   CLI::App* verify = sub.add_subcommand(
       "verify", "Relative pose between two stereo or RGB-D frames (geometric verification)");
   auto run_pr = vision_cmd::SetupPr(*pr);

@@ -50,7 +50,8 @@ int Run(PrArgs a) {
   if (a.method != "both" && a.method != "bow" && a.method != "full") {
     return Fail(cmd, "--method must be bow, full or both");
   }
-  if (a.vocab.empty() == a.train_dirs.empty()) return Fail(cmd, "give exactly one of --vocab or --train-dir");
+  if (a.vocab.empty() == a.train_dirs.empty())
+    return Fail(cmd, "give exactly one of --vocab or --train-dir");
   if (a.no_bucketing) {
     a.orb.cell_size_px = 0;
     a.orb.fast_threshold = 20;
@@ -87,7 +88,8 @@ int Run(PrArgs a) {
   if (!gt.ok()) return Fail(cmd, gt.status().ToString());
   auto files = ListImages(a.image_dir, a.gt);
   if (!files.ok()) return Fail(cmd, files.status().ToString());
-  if (Status st = ValidateGroundTruth(*gt, files->size(), a.gt); !st.ok()) return Fail(cmd, st.ToString());
+  if (Status st = ValidateGroundTruth(*gt, files->size(), a.gt); !st.ok())
+    return Fail(cmd, st.ToString());
   timer.Reset();
   std::vector<Keyframe> kfs;
   int textureless = 0;
@@ -95,9 +97,12 @@ int Run(PrArgs a) {
     auto image = LoadGrayImage((*files)[i]);
     if (!image.ok()) return Fail(cmd, image.status().ToString());
     // Uncalibrated sequences: a pinhole guess (focal = image width, ~53 deg field of view).
-    PinholeCamera cam{a.fx > 0 ? a.fx : image->width, a.fy > 0 ? a.fy : (a.fx > 0 ? a.fx : image->width),
-                      a.cx >= 0 ? a.cx : image->width / 2.0, a.cy >= 0 ? a.cy : image->height / 2.0,
-                      image->width, image->height};
+    PinholeCamera cam{a.fx > 0 ? a.fx : image->width,
+                      a.fy > 0 ? a.fy : (a.fx > 0 ? a.fx : image->width),
+                      a.cx >= 0 ? a.cx : image->width / 2.0,
+                      a.cy >= 0 ? a.cy : image->height / 2.0,
+                      image->width,
+                      image->height};
     auto kf = BuildMonoKeyframe(GlobalPoseId(0, i), static_cast<int64_t>(i), *image, cam, {},
                                 Pose3(), &*voc, ko);
     if (!kf.ok()) return Fail(cmd, (*files)[i] + ": " + kf.status().ToString());
@@ -105,8 +110,10 @@ int Run(PrArgs a) {
     kfs.push_back(std::move(*kf));
   }
   const double keyframe_s = timer.ElapsedSeconds();
-  nlohmann::json j = {{"images", kfs.size()},       {"vocabulary", voc->Describe()},
-                      {"vocabulary_time_s", vocab_s}, {"keyframe_time_s", keyframe_s},
+  nlohmann::json j = {{"images", kfs.size()},
+                      {"vocabulary", voc->Describe()},
+                      {"vocabulary_time_s", vocab_s},
+                      {"keyframe_time_s", keyframe_s},
                       {"textureless_images", textureless}};
   std::ofstream curve;
   if (!a.curve.empty()) {
@@ -117,14 +124,16 @@ int Run(PrArgs a) {
   std::cout << kfs.size() << " images (" << textureless << " with < 8 features), vocabulary "
             << voc->Describe() << "\n\n"
             << std::left << std::setw(64) << "method" << std::setw(14) << "recall@100%P"
-            << std::setw(8) << "AP" << std::setw(8) << "top-1" << "time [s]\n";
+            << std::setw(8) << "AP" << std::setw(8) << "top-1"
+            << "time [s]\n";
   auto report = [&](const std::string& name, const std::string& label, const PrEvaluation& e,
                     double t) {
     std::cout << std::setw(64) << label << std::setw(14) << std::setprecision(3)
               << e.recall_at_full_precision << std::setw(8) << e.average_precision << std::setw(8)
               << e.top1 << t << "\n";
     for (const PrPoint& p : e.curve) {
-      if (curve) curve << name << "," << p.threshold << "," << p.recall << "," << p.precision << "\n";
+      if (curve)
+        curve << name << "," << p.threshold << "," << p.recall << "," << p.precision << "\n";
     }
     j[name] = EvalJson(e);
     j[name]["time_s"] = t;
@@ -141,9 +150,10 @@ int Run(PrArgs a) {
     auto samples = RunLoopDetector(kfs, *gt, voc->num_words(), a.detector);
     if (!samples.ok()) return Fail(cmd, samples.status().ToString());
     const PrEvaluation e = EvaluatePr(*samples);
-    report("full", "full detector (recent " + std::to_string(a.detector.place.recent_keyframes_excluded) +
-                       ", alpha " + std::to_string(a.detector.place.alpha).substr(0, 4) +
-                       ", verified top-" + std::to_string(a.detector.max_verifications) + ")",
+    report("full",
+           "full detector (recent " + std::to_string(a.detector.place.recent_keyframes_excluded) +
+               ", alpha " + std::to_string(a.detector.place.alpha).substr(0, 4) +
+               ", verified top-" + std::to_string(a.detector.max_verifications) + ")",
            e, timer.ElapsedSeconds());
   }
   std::cout << std::flush;
@@ -156,29 +166,37 @@ int Run(PrArgs a) {
 std::function<int()> SetupPr(CLI::App& sub) {
   auto a = std::make_shared<PrArgs>();
   sub.add_option("IMAGE_DIR", a->image_dir, "folder of images (numeric order)")->required();
-  sub.add_option("GT_MATRIX", a->gt, "N x N ground-truth image (non-zero = same place)")->required();
+  sub.add_option("GT_MATRIX", a->gt, "N x N ground-truth image (non-zero = same place)")
+      ->required();
   sub.add_option("--vocab", a->vocab, "vocabulary (Chorus binary, DBoW2 YAML/.yml.gz or text)");
   sub.add_option("--train-dir", a->train_dirs, "train a vocabulary on these folders instead");
   sub.add_option("--k", a->train.k, "training branching factor")->capture_default_str();
   sub.add_option("--L", a->train.L, "training depth")->capture_default_str();
   sub.add_option("--seed", a->train.seed, "training seed")->capture_default_str();
   sub.add_option("--method", a->method, "bow|full|both")->capture_default_str();
-  sub.add_option("--min-gap", a->min_gap, "plain BoW: query i against 1..i-min_gap")->capture_default_str();
+  sub.add_option("--min-gap", a->min_gap, "plain BoW: query i against 1..i-min_gap")
+      ->capture_default_str();
   sub.add_option("--recent", a->detector.place.recent_keyframes_excluded,
-                 "full: recent keyframes excluded")->capture_default_str();
-  sub.add_option("--alpha", a->detector.place.alpha, "full: normalized-score threshold")->capture_default_str();
+                 "full: recent keyframes excluded")
+      ->capture_default_str();
+  sub.add_option("--alpha", a->detector.place.alpha, "full: normalized-score threshold")
+      ->capture_default_str();
   sub.add_option("--min-nss", a->detector.place.min_nss_factor,
-                 "full: smallest usable score against the previous keyframe")->capture_default_str();
+                 "full: smallest usable score against the previous keyframe")
+      ->capture_default_str();
   sub.add_option("--max-verifications", a->detector.max_verifications,
-                 "full: candidates verified per query")->capture_default_str();
+                 "full: candidates verified per query")
+      ->capture_default_str();
   sub.add_option("--mono-threshold", a->detector.verification.mono_threshold,
-                 "full: 5-point RANSAC threshold (1 - cos)")->capture_default_str();
+                 "full: 5-point RANSAC threshold (1 - cos)")
+      ->capture_default_str();
   sub.add_option("--fx", a->fx, "focal length x (default: image width)");
   sub.add_option("--fy", a->fy, "focal length y (default: fx)");
   sub.add_option("--cx", a->cx, "principal point x (default: centre)");
   sub.add_option("--cy", a->cy, "principal point y (default: centre)");
   AddOrbFlags(sub, &a->orb, &a->no_bucketing);
-  sub.add_option("--curve", a->curve, "write the PR curves as CSV (method,threshold,recall,precision)");
+  sub.add_option("--curve", a->curve,
+                 "write the PR curves as CSV (method,threshold,recall,precision)");
   sub.add_option("--json", a->json, "write the summary as JSON");
   return [a]() { return Run(*a); };
 }

@@ -33,11 +33,14 @@ struct VerifyArgs {
 
 int Run(VerifyArgs a) {
   const std::string cmd = "vision verify";
-  const bool stereo = !a.left_a.empty() || !a.right_a.empty() || !a.left_b.empty() || !a.right_b.empty();
-  const bool rgbd = !a.color_a.empty() || !a.depth_a.empty() || !a.color_b.empty() || !a.depth_b.empty();
+  const bool stereo =
+      !a.left_a.empty() || !a.right_a.empty() || !a.left_b.empty() || !a.right_b.empty();
+  const bool rgbd =
+      !a.color_a.empty() || !a.depth_a.empty() || !a.color_b.empty() || !a.depth_b.empty();
   if (stereo == rgbd) {
-    return Fail(cmd, "give either --left-a/--right-a/--left-b/--right-b (stereo) or "
-                     "--color-a/--depth-a/--color-b/--depth-b (RGB-D)");
+    return Fail(cmd,
+                "give either --left-a/--right-a/--left-b/--right-b (stereo) or "
+                "--color-a/--depth-a/--color-b/--depth-b (RGB-D)");
   }
   if (a.no_bucketing) {
     a.orb.cell_size_px = 0;
@@ -57,7 +60,8 @@ int Run(VerifyArgs a) {
   if (stereo) {
     if (a.left_a.empty() || a.right_a.empty() || a.left_b.empty() || a.right_b.empty() ||
         a.calib_left.empty() || a.calib_right.empty()) {
-      return Fail(cmd, "stereo needs --left-a --right-a --left-b --right-b --calib-left --calib-right");
+      return Fail(cmd,
+                  "stereo needs --left-a --right-a --left-b --right-b --calib-left --calib-right");
     }
     auto cl = ReadEurocCameraYaml(a.calib_left);
     if (!cl.ok()) return Fail(cmd, cl.status().ToString());
@@ -107,8 +111,8 @@ int Run(VerifyArgs a) {
             << "frame b: " << kf[1].size() << " features, " << kf[1].NumPoints() << " 3D points\n"
             << r.BriefReport() << "\n";
   if (r.verified()) {
-    std::cout << "T_a_b: t = [" << r.T_a_b.t.transpose() << "] q(xyzw) = [" << r.T_a_b.q.x()
-              << " " << r.T_a_b.q.y() << " " << r.T_a_b.q.z() << " " << r.T_a_b.q.w() << "]\n";
+    std::cout << "T_a_b: t = [" << r.T_a_b.t.transpose() << "] q(xyzw) = [" << r.T_a_b.q.x() << " "
+              << r.T_a_b.q.y() << " " << r.T_a_b.q.z() << " " << r.T_a_b.q.w() << "]\n";
   }
   std::cout << std::flush;
   nlohmann::json cov = nlohmann::json::array();
@@ -152,9 +156,11 @@ std::function<int()> SetupVerify(CLI::App& sub) {
   sub.add_option("--fy", a->fy, "RGB-D focal length y (pixels)");
   sub.add_option("--cx", a->cx, "RGB-D principal point x");
   sub.add_option("--cy", a->cy, "RGB-D principal point y");
-  sub.add_option("--depth-scale", a->depth_scale, "RGB-D: metres per depth unit")->capture_default_str();
+  sub.add_option("--depth-scale", a->depth_scale, "RGB-D: metres per depth unit")
+      ->capture_default_str();
   sub.add_option("--vocab", a->vocab, "vocabulary: match through its direct index (faster)");
-  sub.add_option("--mono-threshold", a->verification.mono_threshold, "5-point RANSAC threshold (1 - cos)")
+  sub.add_option("--mono-threshold", a->verification.mono_threshold,
+                 "5-point RANSAC threshold (1 - cos)")
       ->capture_default_str();
   sub.add_option("--min-inliers", a->verification.min_stereo_inliers, "stereo inliers required")
       ->capture_default_str();

@@ -60,11 +60,15 @@ int RunTrain(TrainArgs a) {
             << extract_s << " s)\n"
             << summary.BriefReport() << "\n"
             << voc->Describe() << "\nwrote " << a.output << std::endl;
-  nlohmann::json j = {{"images", images.size()},     {"descriptors", descriptors},
-                      {"nodes", voc->num_nodes()},   {"words", voc->num_words()},
-                      {"k", voc->k()},               {"L", voc->L()},
+  nlohmann::json j = {{"images", images.size()},
+                      {"descriptors", descriptors},
+                      {"nodes", voc->num_nodes()},
+                      {"words", voc->num_words()},
+                      {"k", voc->k()},
+                      {"L", voc->L()},
                       {"stop_reason", ToString(summary.stop)},
-                      {"extract_time_s", extract_s}, {"train_time_s", summary.time_s},
+                      {"extract_time_s", extract_s},
+                      {"train_time_s", summary.time_s},
                       {"output", a.output}};
   if (Status st = vision_cmd::WriteJson(j, a.json); !st.ok()) return Fail(cmd, st.ToString());
   return 0;
@@ -93,7 +97,8 @@ std::function<int()> Setup(CLI::App& sub) {
   i->add_option("--json", imp->json, "write the summary as JSON");
 
   auto exp = std::make_shared<ImportArgs>();
-  CLI::App* x = sub.add_subcommand("export", "Write a vocabulary in DBoW2's YAML (.yml/.yml.gz) or text (.txt) format");
+  CLI::App* x = sub.add_subcommand(
+      "export", "Write a vocabulary in DBoW2's YAML (.yml/.yml.gz) or text (.txt) format");
   x->add_option("VOCAB", exp->input, "vocabulary (any supported format)")->required();
   x->add_option("-o,--output", exp->output, "OUT.yml, OUT.yml.gz or OUT.txt")->required();
   x->add_option("--json", exp->json, "write the summary as JSON");
@@ -113,19 +118,23 @@ std::function<int()> Setup(CLI::App& sub) {
     auto voc = Vocabulary::Load(a.input, &format);
     if (!voc.ok()) return Fail(cmd, voc.status().ToString());
     const double load_s = timer.ElapsedSeconds();
-    std::cout << a.input << " (" << ToString(format) << ", loaded in " << load_s << " s): "
-              << voc->Describe() << std::endl;
+    std::cout << a.input << " (" << ToString(format) << ", loaded in " << load_s
+              << " s): " << voc->Describe() << std::endl;
     if (importing || exporting) {
-      const bool text = a.output.size() >= 4 && (a.output.ends_with(".txt") || a.output.ends_with(".txt.gz"));
+      const bool text =
+          a.output.size() >= 4 && (a.output.ends_with(".txt") || a.output.ends_with(".txt.gz"));
       const Status st = importing ? voc->Save(a.output)
                         : text    ? voc->SaveDbow2Text(a.output)
                                   : voc->SaveDbow2Yaml(a.output);
       if (!st.ok()) return Fail(cmd, st.ToString());
       std::cout << "wrote " << a.output << std::endl;
     }
-    nlohmann::json j = {{"input", a.input},        {"format", ToString(format)},
-                        {"k", voc->k()},           {"L", voc->L()},
-                        {"nodes", voc->num_nodes()}, {"words", voc->num_words()},
+    nlohmann::json j = {{"input", a.input},
+                        {"format", ToString(format)},
+                        {"k", voc->k()},
+                        {"L", voc->L()},
+                        {"nodes", voc->num_nodes()},
+                        {"words", voc->num_words()},
                         {"weighting", ToString(voc->weighting())},
                         {"load_time_s", load_s}};
     if (importing || exporting) j["output"] = a.output;

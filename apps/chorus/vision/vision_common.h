@@ -1,16 +1,15 @@
 #pragma once
 // Helpers shared by the vision subcommands (vocab, vision pr, vision verify).
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
 
 #include "chorus/common/status.h"
 #include "chorus/vision/keyframe_builder.h"
@@ -19,7 +18,8 @@ namespace chorus::app::vision_cmd {
 
 inline bool IsImageFile(const std::filesystem::path& p) {
   std::string ext = p.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   return ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".pgm" || ext == ".ppm" ||
          ext == ".bmp" || ext == ".tif" || ext == ".tiff";
 }

@@ -95,7 +95,8 @@ TEST(BowDatabase, DuplicatesFiltersAndBadVectors) {
   EXPECT_FALSE(db.Add(GlobalPoseId(2, 2), bad).ok());
   EXPECT_EQ(db.size(), 1u);
 
-  for (int p = 0; p < 10; ++p) ASSERT_TRUE(db.Add(GlobalPoseId(0, p), RandomBow(rng, 100, 20)).ok());
+  for (int p = 0; p < 10; ++p)
+    ASSERT_TRUE(db.Add(GlobalPoseId(0, p), RandomBow(rng, 100, 20)).ok());
   QueryFilter f;
   f.exclude_robot = RobotId(1);
   for (const auto& r : db.Query(v, 100, f)) EXPECT_NE(r.id.robot, RobotId(1));

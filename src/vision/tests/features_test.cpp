@@ -55,12 +55,12 @@ TEST(Orb, ExtractsAboutAThousandUniformFeatures) {
 TEST(Orb, BadImages) {
   auto orb = OrbExtractor::Create(OrbOptions{});
   ASSERT_TRUE(orb.ok());
-  EXPECT_FALSE(orb->Extract(GrayImage{}).ok());              // empty
-  EXPECT_FALSE(orb->Extract(GrayImage(40, 40, 128)).ok());   // smaller than the ORB border
+  EXPECT_FALSE(orb->Extract(GrayImage{}).ok());             // empty
+  EXPECT_FALSE(orb->Extract(GrayImage(40, 40, 128)).ok());  // smaller than the ORB border
   GrayImage broken(100, 100);
-  broken.pixels.resize(10);                                  // buffer does not match the size
+  broken.pixels.resize(10);  // buffer does not match the size
   EXPECT_FALSE(orb->Extract(broken).ok());
-  auto flat = orb->Extract(GrayImage(640, 480, 90));         // no texture: no features, no error
+  auto flat = orb->Extract(GrayImage(640, 480, 90));  // no texture: no features, no error
   ASSERT_TRUE(flat.ok());
   EXPECT_EQ(flat->size(), 0u);
   OrbOptions bad;
@@ -86,7 +86,8 @@ TEST(Stereo, RectifiesEurocAndRecoversAKnownDisparity) {
       const double sx = x + shift;
       const int x0 = static_cast<int>(std::floor(sx));
       const double f = sx - x0;
-      const int a = left.at(std::min(x0, left.width - 1), y), b = left.at(std::min(x0 + 1, left.width - 1), y);
+      const int a = left.at(std::min(x0, left.width - 1), y),
+                b = left.at(std::min(x0 + 1, left.width - 1), y);
       right.at(x, y) = static_cast<uint8_t>(std::lround((1 - f) * a + f * b));
     }
   }
@@ -94,7 +95,8 @@ TEST(Stereo, RectifiesEurocAndRecoversAKnownDisparity) {
   ASSERT_TRUE(feats.ok());
   const PinholeCamera cam = rect->rectified_camera();
   StereoMatchSummary s;
-  auto points = MatchStereo(*feats, left, right, cam, rect->baseline_m(), OrbOptions{}, StereoMatchOptions{}, &s);
+  auto points = MatchStereo(*feats, left, right, cam, rect->baseline_m(), OrbOptions{},
+                            StereoMatchOptions{}, &s);
   ASSERT_TRUE(points.ok()) << points.status().ToString();
   EXPECT_GT(s.matched, 700);
   const double z_true = cam.fx * rect->baseline_m() / shift;
@@ -106,8 +108,11 @@ TEST(Stereo, RectifiesEurocAndRecoversAKnownDisparity) {
   }
   EXPECT_GT(close, 0.97 * valid);
   // Images of different sizes, or a non-positive baseline, are errors.
-  EXPECT_FALSE(MatchStereo(*feats, left, GrayImage(100, 100), cam, 0.11, OrbOptions{}, StereoMatchOptions{}).ok());
-  EXPECT_FALSE(MatchStereo(*feats, left, right, cam, -1.0, OrbOptions{}, StereoMatchOptions{}).ok());
+  EXPECT_FALSE(
+      MatchStereo(*feats, left, GrayImage(100, 100), cam, 0.11, OrbOptions{}, StereoMatchOptions{})
+          .ok());
+  EXPECT_FALSE(
+      MatchStereo(*feats, left, right, cam, -1.0, OrbOptions{}, StereoMatchOptions{}).ok());
 }
 
 TEST(Stereo, EurocKeyframeHasPlausibleDepths) {
@@ -116,7 +121,8 @@ TEST(Stereo, EurocKeyframeHasPlausibleDepths) {
   auto builder = StereoKeyframeBuilder::Create(seq->left, seq->right, KeyframeOptions{});
   ASSERT_TRUE(builder.ok());
   KeyframeBuildSummary s;
-  auto kf = builder->Build(GlobalPoseId(0, 5), seq->frames[5].t_ns, *LoadGrayImage(seq->frames[5].left_path),
+  auto kf = builder->Build(GlobalPoseId(0, 5), seq->frames[5].t_ns,
+                           *LoadGrayImage(seq->frames[5].left_path),
                            *LoadGrayImage(seq->frames[5].right_path), nullptr, &s);
   ASSERT_TRUE(kf.ok()) << kf.status().ToString();
   EXPECT_TRUE(kf->Validate("euroc").ok());
@@ -131,7 +137,9 @@ TEST(Stereo, EurocKeyframeHasPlausibleDepths) {
   EXPECT_LT(z[z.size() / 2], 5.0);
   EXPECT_GE(z.front(), 0.3f);
   // Images of the wrong size are rejected.
-  EXPECT_FALSE(builder->Build(GlobalPoseId(0, 0), 0, GrayImage(100, 100), GrayImage(100, 100), nullptr).ok());
+  EXPECT_FALSE(
+      builder->Build(GlobalPoseId(0, 0), 0, GrayImage(100, 100), GrayImage(100, 100), nullptr)
+          .ok());
 }
 
 TEST(Rgbd, KeyframeFromKimeraRgbdFrameAndFromAKnownPlane) {
@@ -139,10 +147,12 @@ TEST(Rgbd, KeyframeFromKimeraRgbdFrameAndFromAKnownPlane) {
   // A textured fronto-parallel plane at 2 m: every point must have z = 2.
   GrayImage color(720, 480);
   for (int y = 0; y < 480; ++y) {
-    for (int x = 0; x < 720; ++x) color.at(x, y) = static_cast<uint8_t>(((x / 12 + y / 12) % 2) * 150 + (x * 7 + y * 13) % 50);
+    for (int x = 0; x < 720; ++x)
+      color.at(x, y) = static_cast<uint8_t>(((x / 12 + y / 12) % 2) * 150 + (x * 7 + y * 13) % 50);
   }
   DepthImage depth(720, 480, 2.0f);
-  auto kf = BuildRgbdKeyframe(GlobalPoseId(0, 0), 0, color, depth, cam, Pose3(), nullptr, KeyframeOptions{});
+  auto kf = BuildRgbdKeyframe(GlobalPoseId(0, 0), 0, color, depth, cam, Pose3(), nullptr,
+                              KeyframeOptions{});
   ASSERT_TRUE(kf.ok()) << kf.status().ToString();
   ASSERT_GT(kf->NumPoints(), 100u);
   for (size_t i = 0; i < kf->size(); ++i) {
@@ -151,14 +161,17 @@ TEST(Rgbd, KeyframeFromKimeraRgbdFrameAndFromAKnownPlane) {
     }
   }
   // Mismatched sizes are an error.
-  EXPECT_FALSE(BuildRgbdKeyframe(GlobalPoseId(0, 0), 0, color, DepthImage(10, 10), cam, Pose3(), nullptr, KeyframeOptions{}).ok());
+  EXPECT_FALSE(BuildRgbdKeyframe(GlobalPoseId(0, 0), 0, color, DepthImage(10, 10), cam, Pose3(),
+                                 nullptr, KeyframeOptions{})
+                   .ok());
 
   CHORUS_REQUIRE_DATA("images/kimera-vio-frames/ForRgbd/depth_img_0.tiff");
   const std::string dir = ::chorus::testing::DataPath("images/kimera-vio-frames/ForRgbd");
   auto c = LoadGrayImage(dir + "/left_img_0.png");
   auto d = LoadDepthImage(dir + "/depth_img_0.tiff", 1.0);
   ASSERT_TRUE(c.ok() && d.ok()) << d.status().ToString();
-  auto real = BuildRgbdKeyframe(GlobalPoseId(0, 1), 0, *c, *d, cam, Pose3(), nullptr, KeyframeOptions{});
+  auto real =
+      BuildRgbdKeyframe(GlobalPoseId(0, 1), 0, *c, *d, cam, Pose3(), nullptr, KeyframeOptions{});
   ASSERT_TRUE(real.ok());
   EXPECT_GT(real->NumPoints(), real->size() / 3);
   EXPECT_FALSE(LoadDepthImage(dir + "/depth_img_0.tiff", 0.0).ok());  // bad scale

@@ -10,11 +10,13 @@ namespace chorus::vision {
 namespace {
 
 Keyframe SampleKeyframe(std::mt19937_64& rng) {
-  auto pair = testing::MakePair(rng, Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.2, 0, 0)));
+  auto pair =
+      testing::MakePair(rng, Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.2, 0, 0)));
   Keyframe kf = pair.a;
   kf.id = GlobalPoseId(3, 1234567890123ull);
   kf.t_ns = 1403715273262142976;
-  kf.T_body_sensor = Pose3(Eigen::Quaterniond(0.5, 0.5, -0.5, 0.5), Eigen::Vector3d(0.1, -0.2, 0.3));
+  kf.T_body_sensor =
+      Pose3(Eigen::Quaterniond(0.5, 0.5, -0.5, 0.5), Eigen::Vector3d(0.1, -0.2, 0.3));
   for (size_t i = 0; i < kf.size(); i += 3) kf.points_3d[i] = Eigen::Vector3f::Constant(NAN);
   kf.bow.entries = {{3, 0.25f}, {17, 0.5f}, {900, 0.25f}};
   kf.direct_index.nodes = {1, 4};

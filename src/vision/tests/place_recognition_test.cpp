@@ -28,7 +28,8 @@ TEST(PlaceRecognizer, NormalizedScoreAlphaAndRecency) {
   const BowVector place = Bow({{1, 1}, {2, 1}, {3, 1}, {4, 1}});
   // Robot 0 saw the place at pose 0, then other things; robot 1's keyframes arrive out of order.
   ASSERT_TRUE(pr->Add(GlobalPoseId(0, 0), place).ok());
-  for (int p = 1; p < 10; ++p) ASSERT_TRUE(pr->Add(GlobalPoseId(0, p), Bow({{10 + p, 1}, {50, 1}})).ok());
+  for (int p = 1; p < 10; ++p)
+    ASSERT_TRUE(pr->Add(GlobalPoseId(0, p), Bow({{10 + p, 1}, {50, 1}})).ok());
   ASSERT_TRUE(pr->Add(GlobalPoseId(1, 7), Bow({{1, 1}, {2, 1}, {60, 2}})).ok());
   ASSERT_TRUE(pr->Add(GlobalPoseId(1, 3), Bow({{70, 1}})).ok());
   // Query: robot 0 at pose 10 sees the place again; its previous keyframe (pose 9) is a
@@ -51,12 +52,14 @@ TEST(PlaceRecognizer, NormalizedScoreAlphaAndRecency) {
   // A higher alpha keeps only the revisited place; inter-robot only keeps robot 1.
   o.alpha = 3.5;
   auto strict = PlaceRecognizer::Create(100, o);
-  for (int p = 0; p < 10; ++p) (void)strict->Add(GlobalPoseId(0, p), *pr->database().Find(GlobalPoseId(0, p)));
+  for (int p = 0; p < 10; ++p)
+    (void)strict->Add(GlobalPoseId(0, p), *pr->database().Find(GlobalPoseId(0, p)));
   EXPECT_EQ(strict->Query(GlobalPoseId(0, 10), query).size(), 1u);
   o.alpha = 0.5;
   o.inter_robot_only = true;
   auto inter = PlaceRecognizer::Create(100, o);
-  for (int p = 0; p < 10; ++p) (void)inter->Add(GlobalPoseId(0, p), *pr->database().Find(GlobalPoseId(0, p)));
+  for (int p = 0; p < 10; ++p)
+    (void)inter->Add(GlobalPoseId(0, p), *pr->database().Find(GlobalPoseId(0, p)));
   (void)inter->Add(GlobalPoseId(1, 7), *pr->database().Find(GlobalPoseId(1, 7)));
   auto ci = inter->Query(GlobalPoseId(0, 10), query);
   ASSERT_EQ(ci.size(), 1u);
@@ -71,8 +74,10 @@ TEST(PlaceRecognizer, NormalizedScoreAlphaAndRecency) {
 
 TEST(PrEval, CurveApAndRecallAtFullPrecision) {
   // Confidences 0.9 (TP), 0.8 (TP), 0.8 (FP), 0.5 (TP), one positive never predicted.
-  std::vector<PrSample> s = {{1, 0, 0.9, true, true}, {2, 0, 0.8, true, true},
-                             {3, 1, 0.8, false, false}, {4, 2, 0.5, true, true},
+  std::vector<PrSample> s = {{1, 0, 0.9, true, true},
+                             {2, 0, 0.8, true, true},
+                             {3, 1, 0.8, false, false},
+                             {4, 2, 0.5, true, true},
                              {5, -1, 0, false, true}};
   const PrEvaluation e = EvaluatePr(s);
   EXPECT_EQ(e.positives, 4);
@@ -103,13 +108,15 @@ TEST(PrEval, PlaceRecognition84) {
   to.L = 4;
   auto voc = Vocabulary::Train(train, to);
   ASSERT_TRUE(voc.ok());
-  auto gt = LoadBinaryMatrixImage(::chorus::testing::DataPath("images/place-recognition-84/samples_GT.bmp"));
+  auto gt = LoadBinaryMatrixImage(
+      ::chorus::testing::DataPath("images/place-recognition-84/samples_GT.bmp"));
   ASSERT_TRUE(gt.ok());
   ASSERT_TRUE(ValidateGroundTruth(*gt, 84, "gt").ok());
   EXPECT_FALSE(ValidateGroundTruth(*gt, 83, "gt").ok());
   std::vector<Keyframe> kfs;
   for (int i = 0; i < 84; ++i) {
-    auto img = LoadGrayImage(::chorus::testing::DataPath("images/place-recognition-84/" + std::to_string(i + 1) + ".jpg"));
+    auto img = LoadGrayImage(::chorus::testing::DataPath("images/place-recognition-84/" +
+                                                         std::to_string(i + 1) + ".jpg"));
     ASSERT_TRUE(img.ok());
     const PinholeCamera cam{512, 512, 256, 192, 512, 384};
     auto kf = BuildMonoKeyframe(GlobalPoseId(0, i), i, *img, cam, {}, Pose3(), &*voc, ko);

@@ -60,7 +60,8 @@ inline SyntheticPair MakePair(std::mt19937_64& rng, const Pose3& T_a_b,
     kf.descriptors.push_back(d);
     kf.bearings.push_back(cam.Bearing(uv.x(), uv.y()).cast<float>());
     const double z = p_cam.z() * (1.0 + o.depth_noise_rel * unit(rng));
-    kf.points_3d.push_back((cam.Bearing(uv.x(), uv.y()) * (z / cam.Bearing(uv.x(), uv.y()).z())).cast<float>());
+    kf.points_3d.push_back(
+        (cam.Bearing(uv.x(), uv.y()) * (z / cam.Bearing(uv.x(), uv.y()).z())).cast<float>());
   };
   int made = 0;
   while (made < o.points) {

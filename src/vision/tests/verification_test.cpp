@@ -2,9 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include <random>
-
 #include <Eigen/Eigenvalues>
+#include <random>
 
 #include "chorus/geometry/random.h"
 #include "chorus/graph/trajectory.h"
@@ -23,8 +22,9 @@ constexpr double kDeg = M_PI / 180.0;
 
 TEST(Verification, RecoversSyntheticRelativePose) {
   std::mt19937_64 rng(42);
-  const Pose3 T_a_b(Eigen::Quaterniond(Eigen::AngleAxisd(12 * kDeg, Eigen::Vector3d(0.2, 1, 0.1).normalized())),
-                    Eigen::Vector3d(0.4, -0.1, 0.3));
+  const Pose3 T_a_b(
+      Eigen::Quaterniond(Eigen::AngleAxisd(12 * kDeg, Eigen::Vector3d(0.2, 1, 0.1).normalized())),
+      Eigen::Vector3d(0.4, -0.1, 0.3));
   const auto pair = MakePair(rng, T_a_b);
   auto r = VerifyKeyframes(pair.a, pair.b, VerificationOptions{});
   ASSERT_TRUE(r.ok()) << r.status().ToString();
@@ -48,8 +48,9 @@ TEST(Verification, LargeDepthNoiseDoesNotBiasTheRotation) {
   std::mt19937_64 rng(11);
   SyntheticOptions so;
   so.depth_noise_rel = 0.05;
-  const Pose3 T_a_b(Eigen::Quaterniond(Eigen::AngleAxisd(20 * kDeg, Eigen::Vector3d(0.1, 1, 0).normalized())),
-                    Eigen::Vector3d(0.3, 0.0, 0.2));
+  const Pose3 T_a_b(
+      Eigen::Quaterniond(Eigen::AngleAxisd(20 * kDeg, Eigen::Vector3d(0.1, 1, 0).normalized())),
+      Eigen::Vector3d(0.3, 0.0, 0.2));
   const auto pair = MakePair(rng, T_a_b, so);
   VerificationOptions o;
   o.depth_sigma_per_m2 = 0.01;  // ~5% at 5 m
@@ -72,7 +73,8 @@ TEST(Verification, LargeDepthNoiseDoesNotBiasTheRotation) {
 
 TEST(Verification, IsDeterministic) {
   std::mt19937_64 rng(7);
-  const auto pair = MakePair(rng, Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.5, 0, 0)));
+  const auto pair =
+      MakePair(rng, Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.5, 0, 0)));
   auto r1 = VerifyKeyframes(pair.a, pair.b, VerificationOptions{});
   auto r2 = VerifyKeyframes(pair.a, pair.b, VerificationOptions{});
   ASSERT_TRUE(r1.ok() && r2.ok());
@@ -145,10 +147,12 @@ TEST(Verification, BadInputsAreErrorsOrReasons) {
 TEST(Verification, EurocLoopClosurePairsMatchGroundTruth) {
   CHORUS_REQUIRE_DATA("images/kimera-vio-frames/ForLoopClosureDetector/left_img_0.png");
   CHORUS_REQUIRE_DATA("images/euroc-v101-micro/groundtruth_tum_V1_01_easy.txt");
-  const std::string dir = ::chorus::testing::DataPath("images/kimera-vio-frames/ForLoopClosureDetector");
+  const std::string dir =
+      ::chorus::testing::DataPath("images/kimera-vio-frames/ForLoopClosureDetector");
   auto seq = ReadEurocStereo(::chorus::testing::DataPath("images/euroc-v101-micro"));
   ASSERT_TRUE(seq.ok()) << seq.status().ToString();
-  auto gt = ReadTum(::chorus::testing::DataPath("images/euroc-v101-micro/groundtruth_tum_V1_01_easy.txt"));
+  auto gt = ReadTum(
+      ::chorus::testing::DataPath("images/euroc-v101-micro/groundtruth_tum_V1_01_easy.txt"));
   ASSERT_TRUE(gt.ok());
   auto builder = StereoKeyframeBuilder::Create(seq->left, seq->right, KeyframeOptions{});
   ASSERT_TRUE(builder.ok());

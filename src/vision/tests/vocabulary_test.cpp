@@ -1,11 +1,10 @@
 #include "chorus/vision/vocabulary.h"
 
 #include <gtest/gtest.h>
+#include <zlib.h>
 
 #include <fstream>
 #include <random>
-
-#include <zlib.h>
 
 #include "chorus/testing/data.h"
 #include "synthetic.h"
@@ -17,8 +16,8 @@ using testing::FlipBits;
 using testing::RandomDescriptor;
 
 // Images made of noisy copies of a few "prototype" descriptors: a structure k-majority must find.
-std::vector<std::vector<Descriptor>> ClusteredImages(std::mt19937_64& rng, int images, int per_image,
-                                                     int prototypes) {
+std::vector<std::vector<Descriptor>> ClusteredImages(std::mt19937_64& rng, int images,
+                                                     int per_image, int prototypes) {
   std::vector<Descriptor> proto;
   for (int p = 0; p < prototypes; ++p) proto.push_back(RandomDescriptor(rng));
   std::uniform_int_distribution<int> pick(0, prototypes - 1);
@@ -136,19 +135,35 @@ TEST(Vocabulary, BinaryRoundTripAndCorruption) {
 
 TEST(Vocabulary, FromNodesRejectsBrokenTrees) {
   Vocabulary::NodeRecord a{1, 0, 1.f, {}}, b{2, 0, 1.f, {}}, c{3, 1, 1.f, {}};
-  EXPECT_TRUE(Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL1, {a, b, c}, {2, 3}, "ok").ok());
+  EXPECT_TRUE(
+      Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL1, {a, b, c}, {2, 3}, "ok")
+          .ok());
   // Cycle 1 <-> 3 detached from the root.
   Vocabulary::NodeRecord c1{1, 3, 1.f, {}};
-  EXPECT_FALSE(Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL1, {c1, b, c}, {2, 3}, "cycle").ok());
+  EXPECT_FALSE(Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL1, {c1, b, c},
+                                     {2, 3}, "cycle")
+                   .ok());
   // A word on an inner node, a missing word, a repeated id, a NaN weight, a bad parent.
-  EXPECT_FALSE(Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL1, {a, b, c}, {1, 3}, "inner").ok());
-  EXPECT_FALSE(Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL1, {a, b, c}, {2}, "missing").ok());
-  EXPECT_FALSE(Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL1, {a, a, c}, {2, 3}, "repeat").ok());
+  EXPECT_FALSE(Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL1, {a, b, c},
+                                     {1, 3}, "inner")
+                   .ok());
+  EXPECT_FALSE(Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL1, {a, b, c}, {2},
+                                     "missing")
+                   .ok());
+  EXPECT_FALSE(Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL1, {a, a, c},
+                                     {2, 3}, "repeat")
+                   .ok());
   Vocabulary::NodeRecord nan_w{2, 0, NAN, {}};
-  EXPECT_FALSE(Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL1, {a, nan_w, c}, {2, 3}, "nan").ok());
+  EXPECT_FALSE(Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL1, {a, nan_w, c},
+                                     {2, 3}, "nan")
+                   .ok());
   Vocabulary::NodeRecord far{3, 99, 1.f, {}};
-  EXPECT_FALSE(Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL1, {a, b, far}, {2, 3}, "parent").ok());
-  EXPECT_FALSE(Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL2, {a, b, c}, {2, 3}, "l2").ok());
+  EXPECT_FALSE(Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL1, {a, b, far},
+                                     {2, 3}, "parent")
+                   .ok());
+  EXPECT_FALSE(
+      Vocabulary::FromNodes(2, 2, WeightingType::kTfIdf, ScoringType::kL2, {a, b, c}, {2, 3}, "l2")
+          .ok());
 }
 
 TEST(Vocabulary, TrainingRejectsBadInput) {
@@ -188,22 +203,35 @@ TEST(Vocabulary, ImportsKimeraDbow2Yaml) {
 void WriteGz(const std::string& path, const std::string& text) {
   gzFile f = gzopen(path.c_str(), "wb");
   ASSERT_NE(f, nullptr);
-  ASSERT_EQ(gzwrite(f, text.data(), static_cast<unsigned>(text.size())), static_cast<int>(text.size()));
+  ASSERT_EQ(gzwrite(f, text.data(), static_cast<unsigned>(text.size())),
+            static_cast<int>(text.size()));
   gzclose(f);
 }
 
 TEST(Vocabulary, ImportsDbow2TextAndYamlOfTheSameTree) {
   // A 2-level tree written in both DBoW2 formats by hand: root -> {1, 2}, 1 -> {3, 4}.
-  const std::string d1 = "1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32";
-  const std::string d2 = "200 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32";
-  const std::string text = "2 2 0 0\n0 0 " + d1 + " 0\n0 1 " + d2 + " 0.5\n1 1 " + d1 + " 0.25\n1 1 " + d2 + " 0.75\n";
+  const std::string d1 =
+      "1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32";
+  const std::string d2 =
+      "200 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32";
+  const std::string text =
+      "2 2 0 0\n0 0 " + d1 + " 0\n0 1 " + d2 + " 0.5\n1 1 " + d1 + " 0.25\n1 1 " + d2 + " 0.75\n";
   const std::string yaml =
       "%YAML:1.0\n---\nvocabulary:\n   k: 2\n   L: 2\n   scoringType: 0\n   weightingType: 0\n"
-      "   nodes:\n      - { nodeId:1, parentId:0, weight:0.,\n          descriptor:\"" + d1 + "\" }\n"
-      "      - { nodeId:2, parentId:0, weight:5.0000000000000000e-01,\n          descriptor:\"" + d2 + "\" }\n"
-      "      - { nodeId:3, parentId:1, weight:0.25, descriptor:\"" + d1 + "\" }\n"
-      "      - { nodeId:4, parentId:1, weight:0.75, descriptor:\"" + d2 + "\" }\n"
-      "   words:\n      - { wordId:1, nodeId:3 }\n      - { wordId:0, nodeId:2 }\n      - { wordId:2, nodeId:4 }\n";
+      "   nodes:\n      - { nodeId:1, parentId:0, weight:0.,\n          descriptor:\"" +
+      d1 +
+      "\" }\n"
+      "      - { nodeId:2, parentId:0, weight:5.0000000000000000e-01,\n          descriptor:\"" +
+      d2 +
+      "\" }\n"
+      "      - { nodeId:3, parentId:1, weight:0.25, descriptor:\"" +
+      d1 +
+      "\" }\n"
+      "      - { nodeId:4, parentId:1, weight:0.75, descriptor:\"" +
+      d2 +
+      "\" }\n"
+      "   words:\n      - { wordId:1, nodeId:3 }\n      - { wordId:0, nodeId:2 }\n      - { "
+      "wordId:2, nodeId:4 }\n";
   const auto dir = ::chorus::testing::MakeTempDir("dbow2");
   WriteText((dir / "voc.txt").string(), text);
   WriteGz((dir / "voc.yml.gz").string(), yaml);
@@ -241,20 +269,24 @@ TEST(Vocabulary, ExportsToDbow2FormatsAndImportsBack) {
 
 TEST(Vocabulary, HostileDbow2FilesFailWithLineNumbers) {
   const auto dir = ::chorus::testing::MakeTempDir("dbow2bad");
-  const std::string d = "1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32";
+  const std::string d =
+      "1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16 17 18 19 20 21 22 23 24 25 26 27 28 29 30 31 32";
   struct Case {
     std::string name, content, expect;
   };
   const std::vector<Case> cases = {
-      {"short.txt", "2 2 0 0\n0 1 1 2 3 0.5\n", ":2"},                  // 3 descriptor bytes
+      {"short.txt", "2 2 0 0\n0 1 1 2 3 0.5\n", ":2"},  // 3 descriptor bytes
       {"byte.txt", "2 2 0 0\n0 1 " + d.substr(0, d.size() - 2) + "300 0.5\n", ":2"},
       {"header.txt", "ten 2 0 0\n", ":1"},
       {"cycle.txt", "2 2 0 0\n2 1 " + d + " 0.5\n1 1 " + d + " 0.5\n", ":2"},
       {"scoring.txt", "2 2 9 0\n", ":1"},
       {"nan.txt", "2 2 0 0\n0 1 " + d + " nan\n", ":2"},
-      {"bad.yml", "%YAML:1.0\nvocabulary:\n   k: 2\n   L: 2\n   scoringType: 0\n   weightingType: 0\n"
-                  "   nodes:\n      - { nodeId:1, parentId:0, weight:0., descriptor:\"1 2 3\" }\n", ":8"},
-      {"open.yml", "%YAML:1.0\nvocabulary:\n   k: 2\n   nodes:\n      - { nodeId:1, parentId:0,\n", ":5"},
+      {"bad.yml",
+       "%YAML:1.0\nvocabulary:\n   k: 2\n   L: 2\n   scoringType: 0\n   weightingType: 0\n"
+       "   nodes:\n      - { nodeId:1, parentId:0, weight:0., descriptor:\"1 2 3\" }\n",
+       ":8"},
+      {"open.yml", "%YAML:1.0\nvocabulary:\n   k: 2\n   nodes:\n      - { nodeId:1, parentId:0,\n",
+       ":5"},
       {"nohdr.yml", "%YAML:1.0\nvocabulary:\n   nodes:\n   words:\n", "missing"},
   };
   for (const Case& c : cases) {

@@ -2,9 +2,8 @@
 // Camera models and calibration: pinhole intrinsics, radial-tangential distortion, the camera's
 // pose in the body frame, and the reader for EuRoC / Kimera `sensor.yaml` files.
 
-#include <string>
-
 #include <Eigen/Core>
+#include <string>
 
 #include "chorus/common/status.h"
 #include "chorus/geometry/pose.h"

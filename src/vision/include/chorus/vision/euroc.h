@@ -18,7 +18,7 @@ struct EurocStereoFrame {
 };
 
 struct EurocStereo {
-  CameraCalibration left, right;        // cam0, cam1 (T_body_camera = T_BS)
+  CameraCalibration left, right;         // cam0, cam1 (T_body_camera = T_BS)
   std::vector<EurocStereoFrame> frames;  // frames present in both cameras, increasing time
 };
 

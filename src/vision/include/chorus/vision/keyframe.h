@@ -17,13 +17,12 @@
 //   u32 CRC-32 of all preceding bytes.
 // About 65 bytes per feature with points and BoW (~65 KB for 1000 features).
 
+#include <Eigen/Core>
 #include <cmath>
 #include <cstdint>
 #include <span>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "chorus/common/status.h"
 #include "chorus/geometry/pose.h"
@@ -42,16 +41,14 @@ struct Keyframe {
   PinholeCamera camera;
 
   std::vector<Keypoint> keypoints;
-  std::vector<Descriptor> descriptors;       // descriptors[i] describes keypoints[i]
-  std::vector<Eigen::Vector3f> bearings;     // unit vectors, sensor frame
-  std::vector<Eigen::Vector3f> points_3d;    // metres, sensor frame; NaN = no depth (may be empty)
-  BowVector bow;                             // empty until a vocabulary transformed it
-  FeatureVector direct_index;                // node -> features (optional)
+  std::vector<Descriptor> descriptors;     // descriptors[i] describes keypoints[i]
+  std::vector<Eigen::Vector3f> bearings;   // unit vectors, sensor frame
+  std::vector<Eigen::Vector3f> points_3d;  // metres, sensor frame; NaN = no depth (may be empty)
+  BowVector bow;                           // empty until a vocabulary transformed it
+  FeatureVector direct_index;              // node -> features (optional)
 
   size_t size() const { return keypoints.size(); }
-  bool HasPoint(size_t i) const {
-    return i < points_3d.size() && std::isfinite(points_3d[i].x());
-  }
+  bool HasPoint(size_t i) const { return i < points_3d.size() && std::isfinite(points_3d[i].x()); }
   size_t NumPoints() const;
   // Sizes agree, values finite, bearings unit, points in front (z > 0), BoW and direct index
   // well formed. `where` prefixes the message.

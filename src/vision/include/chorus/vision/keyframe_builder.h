@@ -44,10 +44,10 @@ struct KeyframeBuildSummary {
   OrbSummary orb;
   StereoMatchSummary stereo;  // stereo keyframes only
   int features = 0;
-  int points = 0;             // features with a 3D point
-  double extract_s = 0;       // ORB (both images for stereo)
-  double depth_s = 0;         // rectification + stereo matching, or depth lookup
-  double bow_s = 0;           // vocabulary transform
+  int points = 0;        // features with a 3D point
+  double extract_s = 0;  // ORB (both images for stereo)
+  double depth_s = 0;    // rectification + stereo matching, or depth lookup
+  double bow_s = 0;      // vocabulary transform
   std::string BriefReport() const;
 };
 

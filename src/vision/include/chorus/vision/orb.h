@@ -34,10 +34,10 @@ struct OrbOptions {
 };
 
 struct OrbSummary {
-  int candidates = 0;        // corners detected before bucketing
-  int cells = 0;             // bucketing cells (1 if bucketing is off)
-  int occupied_cells = 0;    // cells holding at least one kept feature
-  int kept = 0;              // features returned
+  int candidates = 0;      // corners detected before bucketing
+  int cells = 0;           // bucketing cells (1 if bucketing is off)
+  int occupied_cells = 0;  // cells holding at least one kept feature
+  int kept = 0;            // features returned
 };
 
 class OrbExtractor {

@@ -36,7 +36,7 @@ struct PrEvaluation {
   double average_precision = 0;         // sum over thresholds of (R_k - R_k-1) * P_k
   double recall_at_full_precision = 0;  // best recall of a threshold with no false positive
   double threshold_at_full_precision = 0;
-  double top1 = 0;                      // positives whose prediction is correct (any confidence)
+  double top1 = 0;  // positives whose prediction is correct (any confidence)
   std::string BriefReport() const;
 };
 
@@ -44,7 +44,8 @@ struct PrEvaluation {
 PrEvaluation EvaluatePr(const std::vector<PrSample>& samples);
 
 // Checks that `gt` is square with `num_images` rows.
-Status ValidateGroundTruth(const GroundTruthMatrix& gt, size_t num_images, const std::string& where);
+Status ValidateGroundTruth(const GroundTruthMatrix& gt, size_t num_images,
+                           const std::string& where);
 
 // Plain BoW retrieval (DBoW2's protocol): query i against images 0 .. i - min_gap, prediction =
 // the best raw L1 score, confidence = that score. Keyframes need BoW vectors.

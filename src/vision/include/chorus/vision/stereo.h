@@ -3,11 +3,10 @@
 // ORB features in the rectified pair (epipolar search, descriptor distance, sub-pixel refinement,
 // depth limits) giving 3D points for the left features.
 
+#include <Eigen/Core>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "chorus/vision/camera.h"
 #include "chorus/vision/image.h"

@@ -33,8 +33,8 @@ inline int HammingDistance(const Descriptor& a, const Descriptor& b) {
 
 // Copies a row-major matrix of `rows` descriptors of `cols` bytes each. Fails (naming `where`)
 // unless cols == kDescriptorBytes.
-Result<std::vector<Descriptor>> DescriptorsFromBytes(const uint8_t* data, size_t rows,
-                                                     size_t cols, const std::string& where);
+Result<std::vector<Descriptor>> DescriptorsFromBytes(const uint8_t* data, size_t rows, size_t cols,
+                                                     const std::string& where);
 
 // A detected feature in pixel coordinates of the image it was detected in (for stereo and
 // RGB-D keyframes: the rectified / undistorted image, see Keyframe::camera).

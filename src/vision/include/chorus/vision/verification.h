@@ -43,9 +43,9 @@ struct VerificationOptions {
   // gross near outliers.
   double stereo_threshold_m = 0.05;
   double stereo_threshold_per_m2 = 0.02;
-  int stereo_max_iterations = 500;    // Kimera: 500
+  int stereo_max_iterations = 500;  // Kimera: 500
   double stereo_probability = 0.995;
-  int min_stereo_inliers = 12;        // Kimera-Multi (EuRoC): 12
+  int min_stereo_inliers = 12;  // Kimera-Multi (EuRoC): 12
   // Also try the mono rotation with 1-point translation consensus (Kimera's 1-point stereo
   // RANSAC) and keep whichever hypothesis has more inliers.
   bool seed_with_mono_rotation = true;
@@ -69,11 +69,11 @@ struct VerificationOptions {
 
 enum class VerificationStatus {
   kVerified,
-  kTooFewFeatures,        // a keyframe has fewer features than the minimal sample
-  kTooFewMatches,         // descriptor matching left fewer than the mono sample / inlier minimum
-  kMonoFailed,            // 5-point RANSAC found no model
+  kTooFewFeatures,  // a keyframe has fewer features than the minimal sample
+  kTooFewMatches,   // descriptor matching left fewer than the mono sample / inlier minimum
+  kMonoFailed,      // 5-point RANSAC found no model
   kTooFewMonoInliers,
-  kTooFewPoints,          // too few mono inliers with 3D points in both keyframes
+  kTooFewPoints,  // too few mono inliers with 3D points in both keyframes
   kStereoFailed,
   kTooFewStereoInliers,
 };
@@ -93,11 +93,11 @@ struct VerificationResult {
   Matrix6d covariance = Matrix6d::Identity();
   int num_matches = 0;
   int mono_inliers = 0;
-  int points_in_both = 0;     // mono inliers with 3D points in both keyframes
+  int points_in_both = 0;  // mono inliers with 3D points in both keyframes
   int stereo_inliers = 0;
-  bool mono_seed_won = false; // the mono-rotation hypothesis beat Arun's
-  double rms_residual_m = 0;  // stereo inlier residual RMS after refinement
-  double chi2_per_dof = 0;    // Mahalanobis chi-square of the inliers per degree of freedom
+  bool mono_seed_won = false;         // the mono-rotation hypothesis beat Arun's
+  double rms_residual_m = 0;          // stereo inlier residual RMS after refinement
+  double chi2_per_dof = 0;            // Mahalanobis chi-square of the inliers per degree of freedom
   std::vector<FeatureMatch> inliers;  // final inlier matches
   double time_s = 0;
 

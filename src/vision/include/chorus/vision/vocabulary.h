@@ -19,7 +19,14 @@ namespace chorus::vision {
 
 // DBoW2's enums, with DBoW2's integer values (they appear in vocabulary files).
 enum class WeightingType { kTfIdf = 0, kTf = 1, kIdf = 2, kBinary = 3 };
-enum class ScoringType { kL1 = 0, kL2 = 1, kChiSquare = 2, kKl = 3, kBhattacharyya = 4, kDotProduct = 5 };
+enum class ScoringType {
+  kL1 = 0,
+  kL2 = 1,
+  kChiSquare = 2,
+  kKl = 3,
+  kBhattacharyya = 4,
+  kDotProduct = 5
+};
 const char* ToString(WeightingType type);
 const char* ToString(ScoringType type);
 // "tf-idf", "tf", "idf", "binary"; false for anything else.
@@ -46,8 +53,8 @@ struct VocabularyTrainSummary {
   size_t descriptors = 0;
   size_t nodes = 0;
   size_t words = 0;
-  int kmeans_runs = 0;              // nodes clustered with k-majority
-  int kmeans_iteration_limit = 0;   // of which stopped by max_iterations
+  int kmeans_runs = 0;             // nodes clustered with k-majority
+  int kmeans_iteration_limit = 0;  // of which stopped by max_iterations
   double time_s = 0.0;
   std::string BriefReport() const;
 };
@@ -91,8 +98,8 @@ class Vocabulary {
   };
   // Builds and validates a tree: ids 1..N-1 each exactly once, parents form a tree rooted at 0,
   // words map one-to-one onto the leaves (words[w] = node of word w), weights finite and >= 0.
-  static Result<Vocabulary> FromNodes(int k, int L, WeightingType weighting,
-                                      ScoringType scoring, const std::vector<NodeRecord>& nodes,
+  static Result<Vocabulary> FromNodes(int k, int L, WeightingType weighting, ScoringType scoring,
+                                      const std::vector<NodeRecord>& nodes,
                                       const std::vector<NodeId>& words, const std::string& where);
 
   // Word (and its idf weight) of one descriptor; `node_at_level` receives the ancestor at
