@@ -95,8 +95,9 @@ if h:
     p("")
     p(f"`{cmd('hang')}`")
     p("")
-    p("Robot 3 stops computing and answering a third into the main round and comes back 20 s"
-      " after that round would have ended. Rounds, in the order they ended:")
+    p("Messages take 20 ms. Robot 3 stops computing and answering a third into the main round"
+      " (timed by the same run without the hang) and comes back 20 s after that round ended."
+      " Rounds, in the order they ended:")
     p("")
     p("| leader | members | start [s] | end [s] | iterations | stop reason | inliers |")
     p("|---|---|---|---|---|---|---|")
@@ -105,35 +106,46 @@ if h:
           f" {x['end_s']:.1f} | {x['iterations']} | {x['stop_reason']} | {x['inliers']} |")
     if k:
         p("")
-        p(f"Final cost with the hang {h['final_cost']:.2f} (without: {k['final_cost']:.2f}).")
+        p(f"Final cost with the hang {h['final_cost']:.2f} (without: {k['final_cost']:.2f});"
+          f" the rounds above took {sum(x['iterations'] for x in h['rounds'])} iterations.")
     p("")
 
 # 3. Splits.
-rows, curves = [], {}
 dpgo_its = {"sphere2500": 75, "parking-garage": 12, "smallGrid3D": 27}
-for g in ("sphere2500", "parking-garage", "smallGrid3D"):
-    s = load(f"split-{g}.json")
-    if not s:
+for prefix, title, note in (
+        ("chordal", "from a chordal start (as mit-acl/dpgo, whose initialization is a distributed"
+         " chordal relaxation; here the centralized one)",
+         "All robots start at the chordal initialization of the split graph (`--init global"
+         " --start chordal`); the distributed solver then iterates."),
+        ("split", "fully distributed (each robot starts in its own odometry frame)",
+         "Each robot starts from its own odometry in its own frame; stage 1 (robust frame"
+         " initialization) aligns robots as their neighbours join, so the team goes through several"
+         " rounds; iterations are summed over all rounds.")):
+    rows, curves = [], {}
+    for g in ("sphere2500", "parking-garage", "smallGrid3D"):
+        s = load(f"{prefix}-{g}.json")
+        if not s:
+            continue
+        f_ref = s["reference"]["final_cost"]
+        hit, curve = its_to(s, f_ref)
+        curves[g] = curve
+        rows.append(f"| {g} | {s['poses']} | {hit if hit is not None else 'not reached'} |"
+                    f" {dpgo_its[g]} | {sum(x['iterations'] for x in s['rounds'])} ({len(s['rounds'])} rounds) |"
+                    f" {s['final_cost']:.4f} | {f_ref:.4f} | {s.get('rmse_to_reference_m', float('nan')):.4f} |"
+                    f" {s['compute_time_s']:.2f} | {s['reference']['time_s']:.2f} | {s['compute_ratio']:.2f}x |"
+                    f" {mb(s['bytes']):.1f} |")
+    if not rows:
         continue
-    f_ref = s["reference"]["final_cost"]
-    hit, curve = its_to(s, f_ref)
-    curves[g] = curve
-    rows.append(f"| {g} | {s['poses']} | {hit if hit is not None else 'not reached'} |"
-                f" {dpgo_its[g]} | {sum(x['iterations'] for x in s['rounds'])} |"
-                f" {s['final_cost']:.4f} | {f_ref:.4f} | {s['compute_time_s']:.2f} |"
-                f" {s['reference']['time_s']:.2f} | {s['compute_ratio']:.2f}x | {mb(s['bytes']):.1f} |")
-if rows:
-    p("### Benchmark graphs split over 5 robots, no outliers")
+    p(f"### Benchmark graphs split over 5 robots, no outliers: {title}")
     p("")
     for g in curves:
-        p(f"`{cmd('split-' + g)}`  ")
+        p(f"`{cmd(prefix + '-' + g)}`  ")
     p("")
-    p("Robots start in their own odometry frames (robust frame initialization aligns them, as on"
-      " a real team); f_central is the centralized solve (chordal + LM) of the same split graph.")
+    p(note + " f_c is the centralized solve (chordal + LM) of the same split graph, in the same run.")
     p("")
     p("| graph | poses | iterations to (f - f_c)/f_c < 1e-3 | mit-acl/dpgo | iterations to stop |"
-      " final cost | f_central | compute [s] | centralized [s] | ratio | MB |")
-    p("|---|---|---|---|---|---|---|---|---|---|---|")
+      " final cost | f_c | RMSE to central [m] | compute [s] | centralized [s] | ratio | MB |")
+    p("|---|---|---|---|---|---|---|---|---|---|---|---|")
     out.extend(rows)
     p("")
     p("Relative suboptimality (f - f_c) / f_c after each iteration:")
@@ -141,10 +153,8 @@ if rows:
     n = max(len(c) for c in curves.values())
     p("| iteration | " + " | ".join(curves) + " |")
     p("|---" * (len(curves) + 1) + "|")
-    for i in range(n):
-        cells = []
-        for g, c in curves.items():
-            cells.append(f"{c[i][1]:.2e}" if i < len(c) else "")
+    for i in range(min(n, 60)):
+        cells = [f"{c[i][1]:.2e}" if i < len(c) else "" for c in curves.values()]
         p(f"| {i} | " + " | ".join(cells) + " |")
     p("")
 

@@ -33,15 +33,15 @@ bool Consistent(const Pose3& T_k, const Pose3& T_j, const Pose3& pose_j, double 
 
 }  // namespace
 
-size_t IndependentCount(const std::vector<size_t>& set, const std::vector<double>& path_lengths,
-                        double min_separation_m) {
-  std::vector<double> s;
-  for (size_t k : set) s.push_back(path_lengths[k]);
+size_t IndependentCount(const std::vector<size_t>& set, const std::vector<int64_t>& pose_index,
+                        int min_separation_poses) {
+  std::vector<int64_t> s;
+  for (size_t k : set) s.push_back(pose_index[k]);
   std::sort(s.begin(), s.end());
   size_t count = 0;
-  double last = 0.0;
-  for (double v : s)
-    if (count == 0 || v - last >= min_separation_m) {
+  int64_t last = 0;
+  for (int64_t v : s)
+    if (count == 0 || v - last >= min_separation_poses) {
       ++count;
       last = v;
     }
@@ -51,6 +51,7 @@ size_t IndependentCount(const std::vector<size_t>& set, const std::vector<double
 std::vector<size_t> LargestConsistentSet(const std::vector<Pose3>& candidates,
                                          const std::vector<Pose3>& local_poses,
                                          const std::vector<double>& path_lengths,
+                                         const std::vector<int64_t>& pose_index,
                                          const FrameInitOptions& options) {
   const size_t n = candidates.size();
   std::vector<size_t> best;
@@ -67,7 +68,7 @@ std::vector<size_t> LargestConsistentSet(const std::vector<Pose3>& candidates,
                   ((candidates[j] * local_poses[j]).t - (candidates[k] * local_poses[k]).t).norm(),
               options))
         support.push_back(j);
-    const size_t independent = IndependentCount(support, path_lengths, options.min_separation_m);
+    const size_t independent = IndependentCount(support, pose_index, options.min_separation_poses);
     if (independent > best_independent ||
         (independent == best_independent && support.size() > best.size())) {
       best_independent = independent;
@@ -82,6 +83,7 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
                                     const FrameInitOptions& options) {
   // Odometry path length from the first own pose, per own pose.
   std::map<GlobalPoseId, double> path_length;
+  std::map<GlobalPoseId, int64_t> order;
   {
     double s = 0.0;
     const Pose3* prev = nullptr;
@@ -89,6 +91,7 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
       const Pose3& T = graph.pose(id);
       if (prev) s += (T.t - prev->t).norm();
       path_length[id] = s;
+      order[id] = int64_t(order.size());
       prev = &T;
     }
   }
@@ -96,6 +99,7 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
   std::vector<Matrix6d> information;
   std::vector<Pose3> local_poses;    // the own pose each candidate involves, local frame
   std::vector<double> path_lengths;  // ... and its odometry path length
+  std::vector<int64_t> pose_index;   // ... and its place along the trajectory (0, 1, ...)
   for (const Measurement& m : graph.measurements) {
     if (!m.IsInterRobot()) continue;
     const bool mine_is_from = m.from.robot == self;
@@ -133,6 +137,7 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
     information.push_back(info);
     local_poses.push_back(T_local_mine);
     path_lengths.push_back(s);
+    pose_index.push_back(order[mine]);
   }
   FrameEstimate out;
   out.candidates = candidates.size();
@@ -148,7 +153,7 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
     out.T_world_local = avg.T;
   } else {
     const std::vector<size_t> inliers =
-        LargestConsistentSet(candidates, local_poses, path_lengths, options);
+        LargestConsistentSet(candidates, local_poses, path_lengths, pose_index, options);
     std::vector<Pose3> c;
     std::vector<Matrix6d> w;
     for (size_t k : inliers) {
@@ -159,7 +164,7 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
     ls.kernel = RobustKernel::kNone;
     CHORUS_ASSIGN_OR_RETURN(PoseAverage avg, AveragePoses(c, w, ls));
     out.inliers = inliers.size();
-    out.independent = IndependentCount(inliers, path_lengths, options.min_separation_m);
+    out.independent = IndependentCount(inliers, pose_index, options.min_separation_poses);
     out.T_world_local = avg.T;
   }
   out.accepted = int(out.independent) >= options.min_inliers;

@@ -3,6 +3,7 @@
 // with robots already in the global frame.
 
 #include <map>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -30,15 +31,17 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
                                     const std::map<GlobalPoseId, Pose3>& neighbor_poses,
                                     const FrameInitOptions& options);
 
-// Members of `set` at least min_separation_m apart along the path (greedy over sorted lengths).
-size_t IndependentCount(const std::vector<size_t>& set, const std::vector<double>& path_lengths,
-                        double min_separation_m);
+// Members of `set` at least min_separation_poses apart along the trajectory (greedy over the
+// sorted pose indices).
+size_t IndependentCount(const std::vector<size_t>& set, const std::vector<int64_t>& pose_index,
+                        int min_separation_poses);
 
 // kConsensus: for every candidate, the candidates consistent with it (see FrameInitMethod);
 // returns the largest such set (the first found among equals), indices into `candidates`.
 std::vector<size_t> LargestConsistentSet(const std::vector<Pose3>& candidates,
                                          const std::vector<Pose3>& local_poses,
                                          const std::vector<double>& path_lengths,
+                                         const std::vector<int64_t>& pose_index,
                                          const FrameInitOptions& options);
 
 }  // namespace chorus::distributed

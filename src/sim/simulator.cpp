@@ -144,7 +144,8 @@ bool SimulatorOptions::IsValid(std::string* why) const {
     if (why) *why = m;
     return false;
   };
-  if (num_robots < 1 || num_robots > 26) return fail("num_robots must be in [1, 26]");
+  // g2o output keys are gtsam Symbols: robots 0..25 are a..z, 26..51 A..Z.
+  if (num_robots < 1 || num_robots > 52) return fail("num_robots must be in [1, 52]");
   if (!(path_length_m >= 0.0 && std::isfinite(path_length_m)))
     return fail("path_length_m must be finite and >= 0");
   if (!(duration_s >= 0.0 && std::isfinite(duration_s)))

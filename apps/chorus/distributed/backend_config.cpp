@@ -56,7 +56,7 @@ Key Kernel(const std::string& path, RobustKernel* field) {
 std::vector<Key> Keys(BackendOptions* o) {
   return {
       Scalar("frame_init.min_inliers", &o->frame_init.min_inliers),
-      Scalar("frame_init.min_separation_m", &o->frame_init.min_separation_m),
+      Scalar("frame_init.min_separation_poses", &o->frame_init.min_separation_poses),
       Scalar("frame_init.translation_floor_m", &o->frame_init.translation_floor_m),
       Scalar("frame_init.translation_drift", &o->frame_init.translation_drift),
       Scalar("frame_init.rotation_floor_rad", &o->frame_init.rotation_floor_rad),

@@ -75,15 +75,15 @@ TEST(FrameInit, AnAliasingGroupAloneIsNotEnoughEvidence) {
   std::mt19937_64 rng(8);
   Scene s;
   const Pose3 wrong = s.T_true * Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(30, 0, 0));
-  for (int i = 40; i < 47; ++i) s.AddLoop(i, wrong, rng);  // 7 loops over 6 m of path
+  for (int i = 40; i < 47; ++i) s.AddLoop(i, wrong, rng);  // 7 loops over 6 poses
   s.AddLoop(90, s.T_true, rng);                            // and one true one
   FrameInitOptions o;
   auto est = EstimateFrame(kSelf, s.graph, s.neighbours, o);
   ASSERT_TRUE(est.ok());
-  EXPECT_FALSE(est->accepted) << est->message;  // 2 independent places < min_inliers = 3
+  EXPECT_FALSE(est->accepted) << est->message;  // 40 and 45: 2 independent < min_inliers = 3
   EXPECT_EQ(est->inliers, 7u);
   // With the separation rule off, the same group would be taken for 7 pieces of evidence.
-  o.min_separation_m = 0.0;
+  o.min_separation_poses = 0;
   auto naive = EstimateFrame(kSelf, s.graph, s.neighbours, o);
   ASSERT_TRUE(naive.ok());
   EXPECT_TRUE(naive->accepted);
@@ -100,10 +100,10 @@ TEST(FrameInit, NoCandidatesIsReportedNotAccepted) {
 
 TEST(FrameInit, InvalidOptionsAreRejected) {
   FrameInitOptions o;
-  o.min_separation_m = -1.0;
+  o.min_separation_poses = -1;
   std::string why;
   EXPECT_FALSE(o.IsValid(&why));
-  EXPECT_NE(why.find("min_separation_m"), std::string::npos) << why;
+  EXPECT_NE(why.find("min_separation_poses"), std::string::npos) << why;
 }
 
 }  // namespace

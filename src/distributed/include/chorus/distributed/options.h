@@ -29,10 +29,10 @@ struct FrameInitOptions {
   // transforms from its inter-robot loop closures agree (paper: 3).
   int min_inliers = 3;
   // kConsensus: agreeing candidates count as independent evidence only when their own poses are
-  // at least this far apart along the robot's path (metres): the consecutive keyframes of one
-  // perceptual-aliasing event agree with each other but are one piece of evidence. The largest
-  // set is the one with the most independent members, and it must have min_inliers of them.
-  double min_separation_m = 5.0;
+  // at least this many poses apart along the robot's trajectory: the consecutive keyframes of
+  // one perceptual-aliasing event agree with each other but are one piece of evidence. The
+  // largest set is the one with the most independent members; it needs min_inliers of them.
+  int min_separation_poses = 5;
   // Robust single-pose averaging (GNC-TLS) settings.
   PoseAveragingOptions averaging;
   // A candidate's uncertainty is the loop closure's, propagated, plus the drift of this robot's
