@@ -116,11 +116,13 @@ for prefix, title, note in (
         ("chordal", "from a chordal start (as mit-acl/dpgo, whose initialization is a distributed"
          " chordal relaxation; here the centralized one)",
          "All robots start at the chordal initialization of the split graph (`--init global"
-         " --start chordal`); the distributed solver then iterates."),
+         " --start chordal`); the distributed solver then iterates. Stopping criteria from"
+         " `bench/dpgo/tight.yaml` (tighter than the paper's eps_g = 0.1), so that the curves run"
+         " below 1e-3."),
         ("split", "fully distributed (each robot starts in its own odometry frame)",
          "Each robot starts from its own odometry in its own frame; stage 1 (robust frame"
          " initialization) aligns robots as their neighbours join, so the team goes through several"
-         " rounds; iterations are summed over all rounds.")):
+         " rounds; iterations are summed over all rounds. Same stopping criteria.")):
     rows, curves = [], {}
     for g in ("sphere2500", "parking-garage", "smallGrid3D"):
         s = load(f"{prefix}-{g}.json")
