@@ -131,6 +131,8 @@ for prefix, title, note in (
         f_ref = s["reference"]["final_cost"]
         hit, curve = its_to(s, f_ref)
         curves[g] = curve
+        if s["final_cost"] < f_ref * (1.0 - 1e-3):
+            hit = "n/a: cost below f_c, so not every robot is in the solve (stage 1 failed)"
         rows.append(f"| {g} | {s['poses']} | {hit if hit is not None else 'not reached'} |"
                     f" {dpgo_its[g]} | {sum(x['iterations'] for x in s['rounds'])} ({len(s['rounds'])} rounds) |"
                     f" {s['final_cost']:.4f} | {f_ref:.4f} | {s.get('rmse_to_reference_m', float('nan')):.4f} |"
@@ -158,6 +160,32 @@ for prefix, title, note in (
     for i in range(min(n, 60)):
         cells = [f"{c[i][1]:.2e}" if i < len(c) else "" for c in curves.values()]
         p(f"| {i} | " + " | ".join(cells) + " |")
+    p("")
+
+# 3b. Splits at the paper's stopping criteria: compute against the centralized solve.
+rows = []
+for g in ("sphere2500", "parking-garage", "smallGrid3D"):
+    s = load(f"default-{g}.json")
+    if not s:
+        continue
+    f_ref = s["reference"]["final_cost"]
+    rows.append(f"| {g} | {sum(x['iterations'] for x in s['rounds'])} |"
+                f" {(s['final_cost'] - f_ref) / f_ref:.1e} | {s['compute_time_s']:.2f} |"
+                f" {s['reference']['time_s']:.2f} | {s['compute_ratio']:.2f}x | {mb(s['bytes']):.1f} |")
+if rows:
+    p("### The same splits from a chordal start, at the default stopping criteria (eps_g = 0.1)")
+    p("")
+    for g in ("sphere2500", "parking-garage", "smallGrid3D"):
+        if load(f"default-{g}.json"):
+            p(f"`{cmd('default-' + g)}`  ")
+    p("")
+    p("| graph | iterations | (f - f_c) / f_c at the stop | compute [s] | centralized [s] | ratio |"
+      " MB |")
+    p("|---|---|---|---|---|---|---|")
+    out.extend(rows)
+    p("")
+    p("mit-acl/dpgo, measured on this machine: 16 s of compute for sphere2500 against 0.6 s"
+      " centralized (27x).")
     p("")
 
 # 4. Simulated missions.
