@@ -4,8 +4,9 @@
 //
 // Input byte 0 selects the mode: even = the rest are raw bytes as they would arrive from a
 // neighbour; odd = the rest is a frame body that the harness seals under the team key (so the
-// fuzzer reaches everything behind the MAC), on the channel and with the handshake flag given
-// by bits 1 and 2. The transport's driver is a sink that reports robot 1 as connected.
+// fuzzer reaches everything behind the MAC), with the handshake flag given by bit 2, from robot
+// 1 or 2 (bit 3) and one of two sender incarnations (bit 4). The transport's driver is a sink
+// that reports robots 1 and 2 as connected.
 #include <cstdint>
 #include <cstring>
 #include <memory>
@@ -23,13 +24,13 @@ class SinkDriver final : public internal::LinkDriver {
  public:
   void SetLinkAllowed(RobotId, bool, int64_t) override {}
   void Reset(RobotId) override { connected_sent_ = false; }
-  bool Send(RobotId, internal::Channel, std::vector<uint8_t>) override { return true; }
-  uint64_t InFlightBytes(RobotId) const override { return 0; }
+  bool Send(RobotId, std::vector<uint8_t>) override { return true; }
+  uint64_t QueuedBytes(RobotId) const override { return 0; }
   void Wait(int64_t) override {}
   void Service(int64_t, std::vector<internal::DriverEvent>* events) override {
     if (!connected_sent_) {
       for (uint32_t r : {1u, 2u})
-        events->push_back({internal::DriverEvent::Kind::kConnected, RobotId(r), internal::Channel::kReliable, {}});
+        events->push_back({internal::DriverEvent::Kind::kConnected, RobotId(r), {}});
       connected_sent_ = true;
     }
   }
@@ -45,7 +46,7 @@ struct Harness {
   ManualClock clock{kNsPerSecond};
   std::unique_ptr<internal::TransportCore> core;
   TransportOptions options;
-  uint64_t counters[2] = {1u << 20, 1u << 20};
+  uint64_t counter = 1u << 20;
   Harness() {
     for (uint32_t i = 0; i < 3; ++i) options.roster.robots.push_back({RobotId(i), "127.0.0.1", 0, false});
     options.self = RobotId(0);
@@ -68,19 +69,17 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 1) return 0;
   const uint8_t mode = data[0];
   const std::span<const uint8_t> rest(data + 1, size - 1);
-  const internal::Channel ch = (mode & 2) ? internal::Channel::kUnreliable : internal::Channel::kReliable;
   if ((mode & 1) == 0) {
-    h.core->InjectFrameForTest(RobotId(1), ch, rest);
+    h.core->InjectFrameForTest(RobotId(1), rest);
   } else {
     FrameHeader hdr;
-    hdr.flags = static_cast<uint8_t>(((mode & 4) ? kFrameFlagHandshake : 0) |
-                                     (ch == internal::Channel::kUnreliable ? kFrameFlagUnreliable : 0));
+    hdr.flags = (mode & 4) ? kFrameFlagHandshake : 0;
     hdr.sender = RobotId((mode & 8) ? 2 : 1);
     hdr.sender_incarnation = 1000 + ((mode >> 4) & 1);
     hdr.receiver = RobotId(0);
     hdr.receiver_incarnation = (mode & 4) ? 0 : h.core->incarnation();
-    hdr.counter = ++h.counters[static_cast<int>(ch)];
-    h.core->InjectFrameForTest(hdr.sender, ch, SealFrame(hdr, rest, h.options.key));
+    hdr.counter = ++h.counter;
+    h.core->InjectFrameForTest(hdr.sender, SealFrame(hdr, rest, h.options.key));
   }
   h.clock.Advance(kNsPerMs);
   (void)h.core->Poll(0);

@@ -1,9 +1,11 @@
 # Module comms: topics over ENet/UDP and in memory, authenticated frames, fault injection,
-# connectivity scenarios, routing, reliable streams and statistics (see transport.h).
+# connectivity scenarios, routing, reliable streams (selective acks, RTT-based retransmission,
+# delay-based windows) and statistics (see transport.h).
 chorus_add_library(comms
   SOURCES types.cpp auth.cpp frame.cpp faults.cpp scenario.cpp roster.cpp stats.cpp
-          routing.cpp state_store.cpp wire_check.cpp core.cpp core_send.cpp core_receive.cpp
-          memory_transport.cpp enet_transport.cpp net_util.cpp
+          routing.cpp state_store.cpp wire_check.cpp path_control.cpp core.cpp core_send.cpp
+          core_reliable.cpp core_receive.cpp core_state.cpp memory_transport.cpp enet_transport.cpp
+          net_util.cpp
   DEPS chorus::graph chorus::common
   PRIVATE_DEPS PkgConfig::ENET PkgConfig::SODIUM yaml-cpp nlohmann_json::nlohmann_json)
 chorus_add_proto(chorus_comms FILES ${CMAKE_CURRENT_SOURCE_DIR}/proto/chorus/comms/wire.proto)

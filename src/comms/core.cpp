@@ -1,4 +1,4 @@
-// TransportCore: construction, the public API, Poll, statistics and the state file.
+// TransportCore: construction, the public API, Poll and statistics.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -62,53 +62,6 @@ Result<std::unique_ptr<TransportCore>> TransportCore::Create(const TransportOpti
 }
 
 void TransportCore::SetDriver(std::unique_ptr<LinkDriver> driver) { driver_ = std::move(driver); }
-
-Status TransportCore::RestoreState(const LoadedState& st) {
-  for (const auto& [key, msgs] : st.messages) {
-    const RobotId dest(key.second);
-    OutStream& s = out_[{dest, key.first}];
-    s.dest = dest;
-    s.topic_id = key.first;
-    auto ack = st.acks.find(key);
-    if (ack != st.acks.end()) {
-      s.acked_seq = ack->second.acked_seq();
-      s.acked_index = ack->second.acked_index();
-    }
-    for (const wire::StoredMessage& m : msgs) {
-      OutMessage om;
-      om.index = m.message_index();
-      om.first_seq = m.first_seq();
-      om.chunk_count = std::max<uint32_t>(1, m.chunk_count());
-      om.version = m.payload_version();
-      om.sent_time_ns = m.sent_time_ns();
-      om.payload = std::make_shared<const std::vector<uint8_t>>(m.payload().begin(), m.payload().end());
-      om.chunk_tx_ns.assign(om.chunk_count, -2);
-      s.bytes += om.payload->size();
-      s.next_seq = std::max(s.next_seq, om.first_seq + om.chunk_count);
-      s.next_index = std::max(s.next_index, om.index + 1);
-      s.messages.push_back(std::move(om));
-    }
-    s.next_seq = std::max(s.next_seq, s.acked_seq + 1);
-    s.next_index = std::max(s.next_index, s.acked_index + 1);
-  }
-  for (const auto& [key, a] : st.acks) {
-    const RobotId dest(key.second);
-    OutStream& s = out_[{dest, key.first}];
-    s.dest = dest;
-    s.topic_id = key.first;
-    s.acked_seq = std::max(s.acked_seq, a.acked_seq());
-    s.acked_index = std::max(s.acked_index, a.acked_index());
-    s.next_seq = std::max(s.next_seq, s.acked_seq + 1);
-    s.next_index = std::max(s.next_index, s.acked_index + 1);
-  }
-  for (const auto& [key, r] : st.receives) {
-    InStream& s = in_[{RobotId(key.first), key.second}];
-    s.epoch = r.stream_epoch();
-    s.delivered_seq = r.delivered_seq();
-    s.delivered_index = r.delivered_index();
-  }
-  return Status::Ok();
-}
 
 Status TransportCore::RegisterTopic(const std::string& name, const TopicOptions& options) {
   std::string why;
@@ -189,11 +142,12 @@ Result<PublishReceipt> TransportCore::Publish(const std::string& topic, RobotId 
       m.version = t.options.version;
       m.sent_time_ns = now;
       m.payload = shared;
-      m.chunk_tx_ns.assign(m.chunk_count, -1);
+      m.chunks.assign(m.chunk_count, ChunkTx{});
+      m.pending = m.chunk_count;
       if (store_) CHORUS_RETURN_IF_ERROR(PersistMessage(s, m));
       s.next_index += 1;
       s.next_seq += m.chunk_count;
-      if (s.messages.empty()) s.last_progress_ns = now;
+      s.pending_chunks += m.chunk_count;
       s.bytes += payload.size();
       receipt.index = m.index;
       s.messages.push_back(std::move(m));
@@ -237,7 +191,6 @@ Result<PublishReceipt> TransportCore::Publish(const std::string& topic, RobotId 
     const uint64_t key = (uint64_t{options_.self.value()} << 40) ^ (uint64_t{d.value()} << 32) ^ t.id;
     Link& l = links_[hop->second];
     QueuedFrame f;
-    f.channel = Channel::kUnreliable;
     msg.SerializeToString(&f.body);
     f.topic_id = t.id;
     f.latest_key = key;
@@ -280,8 +233,6 @@ Status TransportCore::Poll(double max_wait_s) {
     driver_->Service(now, &driver_events);
     for (DriverEvent& e : driver_events) HandleDriverEvent(e, now);
     if (routes_dirty_) RecomputeRoutes(now);
-    FlushAcks(now);
-    for (auto& [id, l] : links_) Schedule(l, now);
     deliveries.swap(deliveries_);
     if (peer_callback_) {
       events.swap(events_);
@@ -295,33 +246,27 @@ Status TransportCore::Poll(double max_wait_s) {
     // two can only see this one message again.
     std::lock_guard<std::mutex> lock(mu_);
     if (!store_) continue;
-    wire::StateRecord r;
-    auto* rc = r.mutable_receive();
-    rc->set_origin(d.message.origin.value());
-    rc->set_topic_id(d.topic->id);
-    rc->set_stream_epoch(d.epoch);
-    rc->set_delivered_seq(d.seq);
-    rc->set_delivered_index(d.message.index);
-    CHORUS_RETURN_IF_ERROR(store_->Append(r));
+    InStream mark;
+    mark.epoch = d.epoch;
+    mark.delivered_seq = d.seq;
+    mark.delivered_index = d.message.index;
+    CHORUS_RETURN_IF_ERROR(PersistReceive(d.message.origin, d.topic->id, mark));
   }
   for (const PeerEvent& e : events) peer_cb(e);
   {
+    // Acknowledgements only now: every message they cover was delivered and its mark written.
     std::lock_guard<std::mutex> lock(mu_);
     if (store_) {
       for (auto& [key, s] : in_) {
         if (!s.persist_dirty) continue;
-        wire::StateRecord r;
-        auto* rc = r.mutable_receive();
-        rc->set_origin(key.first.value());
-        rc->set_topic_id(key.second);
-        rc->set_stream_epoch(s.epoch);
-        rc->set_delivered_seq(s.delivered_seq);
-        rc->set_delivered_index(s.delivered_index);
-        CHORUS_RETURN_IF_ERROR(store_->Append(r));
+        CHORUS_RETURN_IF_ERROR(PersistReceive(key.first, key.second, s));
         s.persist_dirty = false;
       }
       MaybeCompact();
     }
+    const int64_t now = clock_->NowNs();
+    FlushAcks(now);
+    for (auto& [id, l] : links_) Schedule(l, now);
   }
   return Status::Ok();
 }
@@ -402,8 +347,7 @@ StatsSnapshot TransportCore::Stats() const {
       ls.socket_datagrams_received = c.datagrams_received;
       ls.injected = c.injected;
       ls.rtt_ms = c.rtt_ms;
-      ls.enet_packet_loss = c.packet_loss;
-      ls.in_flight_bytes = c.in_flight_bytes;
+      ls.driver_queued_bytes = c.queued_bytes;
     }
     ls.frames_sent = l.frames_sent;
     ls.frame_bytes_sent = l.frame_bytes_sent;
@@ -427,6 +371,16 @@ StatsSnapshot TransportCore::Stats() const {
     st.outbox_messages = os.messages.size();
     st.acked_messages = os.acked_index;
   }
+  for (const auto& [dest, p] : paths_) {
+    PathSnapshot ps;
+    ps.destination = dest;
+    ps.control = p.control.stats();
+    ps.in_flight_bytes = p.in_flight_bytes;
+    ps.lost_by_ack = p.lost_by_ack;
+    ps.lost_by_timeout = p.lost_by_timeout;
+    ps.resets = p.resets;
+    s.paths.push_back(ps);
+  }
   s.drops = drops_;
   s.messages_accepted = accepted_;
   s.restarts_seen = restarts_seen_;
@@ -444,80 +398,9 @@ Status TransportCore::Close() {
   return Status::Ok();
 }
 
-void TransportCore::InjectFrameForTest(RobotId peer, Channel channel,
-                                       std::span<const uint8_t> bytes) {
+void TransportCore::InjectFrameForTest(RobotId peer, std::span<const uint8_t> bytes) {
   std::lock_guard<std::mutex> lock(mu_);
-  HandleFrame(peer, channel, bytes, clock_->NowNs());
-}
-
-Status TransportCore::PersistMessage(const OutStream& s, const OutMessage& m) {
-  wire::StateRecord r;
-  auto* sm = r.mutable_message();
-  sm->set_topic_id(s.topic_id);
-  sm->set_destination(s.dest.value());
-  sm->set_message_index(m.index);
-  sm->set_first_seq(m.first_seq);
-  sm->set_chunk_count(m.chunk_count);
-  sm->set_payload_version(m.version);
-  sm->set_sent_time_ns(m.sent_time_ns);
-  sm->set_payload(m.payload->data(), m.payload->size());
-  return store_->Append(r);
-}
-
-void TransportCore::PersistAck(const OutStream& s) {
-  if (!store_) return;
-  wire::StateRecord r;
-  auto* a = r.mutable_ack();
-  a->set_topic_id(s.topic_id);
-  a->set_destination(s.dest.value());
-  a->set_acked_seq(s.acked_seq);
-  a->set_acked_index(s.acked_index);
-  if (Status st = store_->Append(r); !st.ok()) Log().error("comms: {}", st.ToString());
-}
-
-void TransportCore::MaybeCompact() {
-  uint64_t live = 0;
-  for (const auto& [k, s] : out_) live += s.bytes + 64 * s.messages.size();
-  if (store_->file_bytes() < options_.state_compact_bytes || store_->file_bytes() < 2 * live) return;
-  std::vector<wire::StateRecord> records;
-  wire::StateRecord meta;
-  meta.mutable_meta()->set_robot(options_.self.value());
-  meta.mutable_meta()->set_last_incarnation(incarnation_);
-  meta.mutable_meta()->set_stream_epoch(stream_epoch_);
-  meta.mutable_meta()->set_chunk_bytes(static_cast<uint32_t>(options_.chunk_bytes));
-  records.push_back(meta);
-  for (const auto& [k, s] : out_) {
-    wire::StateRecord a;
-    a.mutable_ack()->set_topic_id(s.topic_id);
-    a.mutable_ack()->set_destination(s.dest.value());
-    a.mutable_ack()->set_acked_seq(s.acked_seq);
-    a.mutable_ack()->set_acked_index(s.acked_index);
-    records.push_back(a);
-    for (const OutMessage& m : s.messages) {
-      wire::StateRecord r;
-      auto* sm = r.mutable_message();
-      sm->set_topic_id(s.topic_id);
-      sm->set_destination(s.dest.value());
-      sm->set_message_index(m.index);
-      sm->set_first_seq(m.first_seq);
-      sm->set_chunk_count(m.chunk_count);
-      sm->set_payload_version(m.version);
-      sm->set_sent_time_ns(m.sent_time_ns);
-      sm->set_payload(m.payload->data(), m.payload->size());
-      records.push_back(std::move(r));
-    }
-  }
-  for (const auto& [key, s] : in_) {
-    wire::StateRecord r;
-    auto* rc = r.mutable_receive();
-    rc->set_origin(key.first.value());
-    rc->set_topic_id(key.second);
-    rc->set_stream_epoch(s.epoch);
-    rc->set_delivered_seq(s.delivered_seq);
-    rc->set_delivered_index(s.delivered_index);
-    records.push_back(r);
-  }
-  if (Status st = store_->Rewrite(records); !st.ok()) Log().error("comms: {}", st.ToString());
+  HandleFrame(peer, bytes, clock_->NowNs());
 }
 
 }  // namespace chorus::comms::internal

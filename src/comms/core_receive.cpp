@@ -27,13 +27,12 @@ void TransportCore::HandleDriverEvent(DriverEvent& e, int64_t now) {
       LinkDown(*l, now);
       break;
     case DriverEvent::Kind::kFrame:
-      HandleFrame(e.peer, e.channel, e.bytes, now);
+      HandleFrame(e.peer, e.bytes, now);
       break;
   }
 }
 
-void TransportCore::HandleFrame(RobotId peer, Channel channel, std::span<const uint8_t> bytes,
-                                int64_t now) {
+void TransportCore::HandleFrame(RobotId peer, std::span<const uint8_t> bytes, int64_t now) {
   Link* l = FindLink(peer);
   if (!l) {
     ++drops_.unknown_source;
@@ -52,9 +51,8 @@ void TransportCore::HandleFrame(RobotId peer, Channel channel, std::span<const u
   }
   const FrameHeader& h = acc.header;
   const bool handshake = (h.flags & kFrameFlagHandshake) != 0;
-  const bool unreliable_flag = (h.flags & kFrameFlagUnreliable) != 0;
-  if (h.sender != peer || unreliable_flag != (channel == Channel::kUnreliable)) {
-    ++drops_.malformed_frame;  // the link's peer must be the frame's sender, on its channel
+  if (h.sender != peer) {
+    ++drops_.malformed_frame;  // the link's peer must be the frame's sender
     return;
   }
   wire::LinkMessage msg;
@@ -74,12 +72,8 @@ void TransportCore::HandleFrame(RobotId peer, Channel channel, std::span<const u
   ++l->frames_received;
   l->frame_bytes_received += bytes.size();
   if (l->peer_incarnation != h.sender_incarnation) {
-    const bool restarted = l->peer_incarnation != 0 || known_incarnation_[peer] != 0;
     l->peer_incarnation = h.sender_incarnation;
-    if (known_incarnation_[peer] < h.sender_incarnation) {
-      known_incarnation_[peer] = h.sender_incarnation;
-      if (restarted) PeerRestarted(peer, now);
-    }
+    NoteIncarnation(peer, h.sender_incarnation, now);
     if (l->connected) SendHeartbeat(*l, now);  // lets the peer authenticate us promptly
   }
   if (!handshake && !l->authenticated && l->connected) {
@@ -101,7 +95,7 @@ void TransportCore::HandleFrame(RobotId peer, Channel channel, std::span<const u
         ++drops_.unauthenticated_link;
         return;
       }
-      HandleData(*l, channel, *msg.mutable_data(), now);
+      HandleData(*l, *msg.mutable_data(), now);
       break;
     case wire::LinkMessage::kAck:
       if (!l->authenticated) {
@@ -134,24 +128,29 @@ void TransportCore::HandleHeartbeat(Link& l, const wire::Heartbeat& hb, int64_t 
     for (uint32_t n : e.neighbors()) ad.neighbors.push_back(RobotId(n));
     if (ad.robot == options_.self || !links_.count(ad.robot)) continue;
     if (router_.Merge(ad, now)) changed = true;
-    uint64_t& known = known_incarnation_[ad.robot];
-    if (ad.incarnation > known) {
-      const bool restarted = known != 0;
-      known = ad.incarnation;
-      if (restarted) PeerRestarted(ad.robot, now);
-    }
+    NoteIncarnation(ad.robot, ad.incarnation, now);
   }
   if (changed) routes_dirty_ = true;
+}
+
+void TransportCore::NoteIncarnation(RobotId robot, uint64_t incarnation, int64_t now) {
+  uint64_t& known = known_incarnation_[robot];
+  if (incarnation <= known) return;
+  const bool restarted = known != 0;
+  known = incarnation;
+  if (restarted) PeerRestarted(robot, now);
 }
 
 void TransportCore::PeerRestarted(RobotId robot, int64_t now) {
   ++restarts_seen_;
   Event(PeerEvent::Kind::kRestarted, robot, now);
-  MarkForResend(robot);  // its receive state may be gone with the old process
+  // Its receive state may be gone with the old process: resend everything not acknowledged
+  // cumulatively (selective acks of the old process are void).
+  MarkForResend(robot, true);
 }
 
-void TransportCore::Relay(Channel channel, wire::LinkMessage& msg, RobotId dest, uint32_t priority,
-                          uint64_t latest_key, uint32_t topic_id) {
+void TransportCore::Relay(wire::LinkMessage& msg, RobotId dest, uint32_t priority, uint64_t latest_key,
+                          uint32_t topic_id) {
   auto hop = next_hops_.find(dest);
   if (hop == next_hops_.end()) {
     ++drops_.no_route;
@@ -163,7 +162,6 @@ void TransportCore::Relay(Channel channel, wire::LinkMessage& msg, RobotId dest,
     return;
   }
   QueuedFrame f;
-  f.channel = channel;
   msg.SerializeToString(&f.body);
   f.topic_id = topic_id;
   f.latest_key = latest_key;
@@ -175,12 +173,8 @@ void TransportCore::Relay(Channel channel, wire::LinkMessage& msg, RobotId dest,
   }
 }
 
-void TransportCore::HandleData(Link& l, Channel channel, wire::Data& d, int64_t now) {
+void TransportCore::HandleData(Link& l, wire::Data& d, int64_t now) {
   const RobotId origin(d.origin()), dest(d.destination());
-  if (d.reliable() != (channel == Channel::kReliable)) {
-    ++drops_.undecodable;
-    return;
-  }
   TopicLinkStats& ts = l.topic_stats[d.topic_id()];
   ++ts.frames_received;
   ts.bytes_received += d.payload().size() + kFrameOverheadBytes;
@@ -200,7 +194,7 @@ void TransportCore::HandleData(Link& l, Channel channel, wire::Data& d, int64_t 
     wire::LinkMessage out;
     *out.mutable_data() = std::move(d);
     const uint32_t prio = out.data().priority(), tid = out.data().topic_id();
-    Relay(channel, out, dest, prio, key, tid);
+    Relay(out, dest, prio, key, tid);
     return;
   }
   const Topic* t = FindTopic(d.topic_id());
@@ -231,33 +225,40 @@ void TransportCore::ReceiveReliable(const Topic& t, RobotId origin, wire::Data& 
     ++rs.stale;
     return;
   }
+  auto restart_at = [&](uint64_t delivered) {
+    s.delivered_seq = s.assembled_seq = delivered;
+    s.assembling.clear();
+    s.next_chunk = 0;
+    s.skipping = false;
+    while (!s.ahead.empty() && s.ahead.begin()->first <= delivered) {
+      s.ahead_bytes -= s.ahead.begin()->second.payload().size();
+      s.ahead.erase(s.ahead.begin());
+    }
+    s.ahead_ranges.EraseUpTo(delivered);
+  };
   if (d.stream_epoch() > s.epoch) {
     if (s.epoch != 0) ++rs.stream_resets;
     s = InStream{};
     s.epoch = d.stream_epoch();
-    s.delivered_seq = d.base_seq() - 1;
     s.last_rx_ns = now;
+    restart_at(d.base_seq() - 1);
   }
   if (d.base_seq() > s.delivered_seq + 1) {
     // The origin no longer has chunks we never got (our state is older than its acks):
     // resynchronise at its base, which is a message boundary.
     ++rs.stream_resets;
-    s.delivered_seq = d.base_seq() - 1;
-    s.assembling.clear();
-    s.next_chunk = 0;
-    s.skipping = false;
-    while (!s.ahead.empty() && s.ahead.begin()->first <= s.delivered_seq) {
-      s.ahead_bytes -= s.ahead.begin()->second.payload().size();
-      s.ahead.erase(s.ahead.begin());
-    }
+    restart_at(d.base_seq() - 1);
   }
   const uint64_t seq = d.seq();
-  if (seq <= s.delivered_seq) {
+  s.echo_seq = seq;
+  s.echo_transmission = d.transmission();
+  s.echo_rx_ns = now;
+  s.ack_dirty = true;
+  if (seq <= s.assembled_seq) {
     ++rs.duplicates;
-    s.ack_dirty = true;
     return;
   }
-  if (seq > s.delivered_seq + 1) {
+  if (seq > s.assembled_seq + 1) {
     if (s.ahead.count(seq)) {
       ++rs.duplicates;
       return;
@@ -267,23 +268,31 @@ void TransportCore::ReceiveReliable(const Topic& t, RobotId origin, wire::Data& 
       return;
     }
     s.ahead_bytes += d.payload().size();
+    s.ahead_ranges.Insert(seq);
     s.ahead.emplace(seq, std::move(d));
     return;
   }
   AcceptChunk(t, origin, s, d, now);
-  while (!s.ahead.empty() && s.ahead.begin()->first == s.delivered_seq + 1) {
+  while (!s.ahead.empty() && s.ahead.begin()->first == s.assembled_seq + 1) {
     wire::Data next = std::move(s.ahead.begin()->second);
     s.ahead_bytes -= next.payload().size();
     s.ahead.erase(s.ahead.begin());
+    s.ahead_ranges.EraseUpTo(next.seq());
     AcceptChunk(t, origin, s, next, now);
   }
 }
 
 void TransportCore::AcceptChunk(const Topic& t, RobotId origin, InStream& s, wire::Data& d,
                                 int64_t now) {
-  s.delivered_seq = d.seq();
-  s.ack_dirty = true;
-  s.persist_dirty = true;
+  s.assembled_seq = d.seq();
+  const bool last = d.chunk_index() + 1 == d.chunk_count();
+  // A message ends (delivered or skipped): the cumulative ack and the persisted mark move.
+  auto finish = [&] {
+    s.delivered_seq = s.assembled_seq;
+    s.delivered_index = d.message_index();
+    s.skipping = true;  // until the next message starts
+    s.persist_dirty = true;
+  };
   if (d.chunk_index() == 0) {
     s.assembling.clear();
     s.next_chunk = 0;
@@ -299,24 +308,25 @@ void TransportCore::AcceptChunk(const Topic& t, RobotId origin, InStream& s, wir
     }
   }
   if (s.skipping) {
-    if (d.chunk_index() + 1 == d.chunk_count()) s.delivered_index = d.message_index();
+    if (last) finish();
     return;
   }
   if (d.chunk_index() != s.next_chunk ||
       s.assembling.size() + d.payload().size() > d.message_bytes()) {
     ++drops_.undecodable;
     s.skipping = true;
+    if (last) finish();
     return;
   }
   s.assembling.insert(s.assembling.end(), d.payload().begin(), d.payload().end());
   ++s.next_chunk;
-  if (d.chunk_index() + 1 < d.chunk_count()) return;
-  s.skipping = true;  // until the next message starts
+  if (!last) return;
   if (s.assembling.size() != d.message_bytes()) {
     ++drops_.undecodable;
+    finish();
     return;
   }
-  s.delivered_index = d.message_index();
+  finish();
   Message m;
   m.topic = t.name;
   m.origin = origin;
@@ -329,7 +339,9 @@ void TransportCore::AcceptChunk(const Topic& t, RobotId origin, InStream& s, wir
   m.payload = std::move(s.assembling);
   s.assembling = {};
   Deliver(t, std::move(m));
-  if (!deliveries_.empty() && deliveries_.back().epoch == 0 && t.callback) {
+  if (t.callback) {
+    // Persisted right after the callback runs (Poll), not before.
+    s.persist_dirty = false;
     deliveries_.back().epoch = s.epoch;
     deliveries_.back().seq = s.delivered_seq;
   }
@@ -415,44 +427,10 @@ void TransportCore::HandleAck(Link& l, wire::Ack& a, int64_t now) {
     a.set_hops(a.hops() + 1);
     wire::LinkMessage out;
     *out.mutable_ack() = std::move(a);
-    Relay(Channel::kReliable, out, dest, kNumPriorities - 1, 0, 0);
+    Relay(out, dest, kNumPriorities - 1, 0, 0);
     return;
   }
-  for (const wire::StreamAck& sa : a.streams()) {
-    auto it = out_.find({from, sa.topic_id()});
-    if (it == out_.end() || sa.stream_epoch() != stream_epoch_) continue;
-    OutStream& s = it->second;
-    if (sa.acked_seq() <= s.acked_seq) continue;
-    if (sa.acked_seq() >= s.next_seq) {
-      ++drops_.undecodable;  // acknowledges chunks never sent
-      continue;
-    }
-    s.acked_seq = sa.acked_seq();
-    s.last_progress_ns = now;
-    size_t popped = 0;
-    while (!s.messages.empty()) {
-      OutMessage& m = s.messages.front();
-      const size_t size = m.payload->size();
-      const size_t chunk_len = (size + m.chunk_count - 1) / std::max<uint32_t>(1, m.chunk_count);
-      for (uint32_t ci = 0; ci < m.chunk_count; ++ci) {
-        if (m.first_seq + ci > s.acked_seq) break;
-        int64_t& tx = m.chunk_tx_ns[ci];
-        if (tx >= 0 && tx != std::numeric_limits<int64_t>::max()) {
-          const size_t off = std::min(size, ci * chunk_len);
-          const uint64_t len = std::min(size - off, chunk_len);
-          s.in_flight_bytes -= std::min<uint64_t>(s.in_flight_bytes, len);
-        }
-        tx = std::numeric_limits<int64_t>::max();
-      }
-      if (m.first_seq + m.chunk_count - 1 > s.acked_seq) break;
-      s.acked_index = m.index;
-      s.bytes -= size;
-      s.messages.pop_front();
-      ++popped;
-    }
-    s.first_unsent = s.first_unsent > popped ? s.first_unsent - popped : 0;
-    PersistAck(s);
-  }
+  HandleStreamAcks(from, a, now);
 }
 
 }  // namespace chorus::comms::internal

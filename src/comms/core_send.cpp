@@ -1,5 +1,6 @@
-// TransportCore: timers, routing, handshakes, priority scheduling and acknowledgements.
+// TransportCore: options, timers, routing, handshakes, priority scheduling and pacing of links.
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -26,13 +27,17 @@ bool TransportOptions::IsValid(std::string* why) const {
     return fail("route_timeout_s must be >= 2 * heartbeat_s");
   if (!pos(backoff_min_s) || !(backoff_max_s >= backoff_min_s))
     return fail("need 0 < backoff_min_s <= backoff_max_s");
-  if (!pos(retransmit_timeout_s)) return fail("retransmit_timeout_s must be > 0");
-  if (!(ack_interval_s >= 0) || !std::isfinite(ack_interval_s)) return fail("ack_interval_s must be >= 0");
+  if (!path.IsValid(&sub)) return fail(sub);
+  if (!(ack_interval_s >= 0) || !std::isfinite(ack_interval_s) || ack_interval_s > 1.0)
+    return fail("ack_interval_s must be in [0, 1]");
+  if (!std::isfinite(link_rate_bytes_per_s) || link_rate_bytes_per_s < 0)
+    return fail("link_rate_bytes_per_s must be >= 0");
+  if (link_rate_bytes_per_s > 0 && link_rate_bytes_per_s < 1000)
+    return fail("link_rate_bytes_per_s must be 0 (no pacing) or >= 1000");
   if (chunk_bytes < 256 || chunk_bytes > (1u << 20)) return fail("chunk_bytes must be in [256, 1 MiB]");
   if (max_frame_body_bytes < chunk_bytes + 512)
     return fail("max_frame_body_bytes must exceed chunk_bytes by >= 512");
   if (link_window_bytes < chunk_bytes) return fail("link_window_bytes must be >= chunk_bytes");
-  if (stream_window_bytes < chunk_bytes) return fail("stream_window_bytes must be >= chunk_bytes");
   if (reorder_buffer_bytes < chunk_bytes) return fail("reorder_buffer_bytes must be >= chunk_bytes");
   if (relay_queue_bytes < max_frame_body_bytes) return fail("relay_queue_bytes must be >= max_frame_body_bytes");
   if (max_hops == 0) return fail("max_hops must be >= 1");
@@ -69,13 +74,7 @@ void TransportCore::Tick(int64_t now) {
     }
   }
   RecomputeRoutes(now);
-  // Streams without progress for retransmit_timeout_s resend what is in flight.
-  for (auto& [key, s] : out_) {
-    if (s.in_flight_bytes > 0 && now - s.last_progress_ns > SecondsToNs(options_.retransmit_timeout_s)) {
-      MarkForResend(s.dest);
-      s.last_progress_ns = now;
-    }
-  }
+  CheckTimeouts(now);
   FlushAcks(now);
 }
 
@@ -103,7 +102,7 @@ void TransportCore::RecomputeRoutes(int64_t now) {
   for (const auto& [dest, hop] : hops) {
     auto old = next_hops_.find(dest);
     if (old == next_hops_.end() || old->second != hop) {
-      MarkForResend(dest);
+      MarkForResend(dest, false);  // what is in flight on the old route may be lost
       ++routes_changed_;
     }
     if (!reachable_.count(dest)) Event(PeerEvent::Kind::kReachable, dest, now);
@@ -111,6 +110,7 @@ void TransportCore::RecomputeRoutes(int64_t now) {
   for (RobotId r : reachable_)
     if (!hops.count(r)) {
       Event(PeerEvent::Kind::kUnreachable, r, now);
+      MarkForResend(r, false);  // nothing stays in flight (and times out) without a route
       ++routes_changed_;
     }
   next_hops_ = hops;
@@ -118,22 +118,21 @@ void TransportCore::RecomputeRoutes(int64_t now) {
   routes_dirty_ = false;
 }
 
-bool TransportCore::SendBody(Link& l, Channel ch, bool handshake, const std::string& body,
-                             uint32_t topic_id) {
+bool TransportCore::SendBody(Link& l, bool handshake, const std::string& body, uint32_t topic_id) {
   FrameHeader h;
-  h.flags = static_cast<uint8_t>((handshake ? kFrameFlagHandshake : 0) |
-                                 (ch == Channel::kUnreliable ? kFrameFlagUnreliable : 0));
+  h.flags = handshake ? kFrameFlagHandshake : 0;
   h.sender = options_.self;
   h.sender_incarnation = incarnation_;
   h.receiver = l.peer;
   h.receiver_incarnation = handshake ? 0 : l.peer_incarnation;
-  h.counter = ++l.counters[static_cast<int>(ch)];
+  h.counter = ++l.counter;
   std::vector<uint8_t> frame = SealFrame(
       h, {reinterpret_cast<const uint8_t*>(body.data()), body.size()}, options_.key);
   const size_t n = frame.size();
-  if (!driver_->Send(l.peer, ch, std::move(frame))) return false;
+  if (!driver_->Send(l.peer, std::move(frame))) return false;
   ++l.frames_sent;
   l.frame_bytes_sent += n;
+  if (options_.link_rate_bytes_per_s > 0) l.pace_tokens -= static_cast<double>(n);
   if (topic_id != 0) {
     TopicLinkStats& ts = l.topic_stats[topic_id];
     ++ts.frames_sent;
@@ -147,7 +146,7 @@ void TransportCore::SendHello(Link& l, int64_t now) {
   msg.mutable_hello()->set_protocol_version(kWireVersion);
   msg.mutable_hello()->set_incarnation(incarnation_);
   msg.mutable_hello()->set_stream_epoch(stream_epoch_);
-  SendBody(l, Channel::kReliable, true, msg.SerializeAsString(), 0);
+  SendBody(l, true, msg.SerializeAsString(), 0);
   l.next_hello_ns = now + kNsPerSecond;
 }
 
@@ -163,7 +162,7 @@ void TransportCore::SendHeartbeat(Link& l, int64_t now) {
     e->set_seq(ad.seq);
     for (RobotId n : ad.neighbors) e->add_neighbors(n.value());
   }
-  SendBody(l, Channel::kUnreliable, false, msg.SerializeAsString(), 0);
+  SendBody(l, false, msg.SerializeAsString(), 0);
   l.next_heartbeat_ns = now + SecondsToNs(options_.heartbeat_s);
 }
 
@@ -181,111 +180,51 @@ bool TransportCore::BudgetAllows(Link& l, uint32_t topic_id, size_t bytes, int64
   return true;
 }
 
+bool TransportCore::PaceAllows(Link& l, size_t bytes, int64_t now) {
+  const double rate = options_.link_rate_bytes_per_s;
+  if (rate <= 0) return true;
+  const double burst = std::max(rate * 0.02, 2.0 * static_cast<double>(options_.chunk_bytes + 256));
+  if (l.pace_ns < 0) l.pace_tokens = burst;
+  if (l.pace_ns >= 0 && now > l.pace_ns) l.pace_tokens = std::min(burst, l.pace_tokens + rate * NsToSeconds(now - l.pace_ns));
+  l.pace_ns = now;
+  // SendBody spends the frame's bytes; the balance may dip below zero by one frame.
+  return l.pace_tokens >= static_cast<double>(std::min<size_t>(bytes, options_.chunk_bytes + 256));
+}
+
 void TransportCore::Schedule(Link& l, int64_t now) {
   if (!l.connected || !l.authenticated) return;
   while (!l.control.empty()) {
     QueuedFrame& f = l.control.front();
-    if (!SendBody(l, f.channel, false, f.body, f.topic_id)) return;
+    if (!PaceAllows(l, f.body.size(), now)) return;
+    if (!SendBody(l, false, f.body, f.topic_id)) return;
     l.control.pop_front();
   }
-  while (driver_->InFlightBytes(l.peer) < options_.link_window_bytes) {
+  // Our own reliable streams routed over this link, by priority.
+  std::array<std::vector<OutStream*>, kNumPriorities> streams;
+  for (auto& [key, s] : out_) {
+    if (s.pending_chunks == 0) continue;
+    auto hop = next_hops_.find(s.dest);
+    if (hop == next_hops_.end() || hop->second != l.peer) continue;
+    const Topic* t = FindTopic(s.topic_id);
+    if (!t) continue;  // restored from the state file, topic not registered yet
+    streams[t->options.priority].push_back(&s);
+  }
+  while (driver_->QueuedBytes(l.peer) < options_.link_window_bytes &&
+         PaceAllows(l, options_.chunk_bytes + 256, now)) {
     bool sent = false;
     for (int p = kNumPriorities - 1; p >= 0 && !sent; --p) {
       auto& q = l.queues[p];
       for (auto it = q.begin(); it != q.end(); ++it) {
         if (it->budgeted && !BudgetAllows(l, it->topic_id, it->body.size(), now)) continue;
         l.queued_bytes -= it->body.size();
-        SendBody(l, it->channel, false, it->body, it->topic_id);
+        SendBody(l, false, it->body, it->topic_id);
         q.erase(it);
         sent = true;
         break;
       }
-      if (!sent) sent = SendNextChunk(l, p, now);
+      if (!sent && !streams[p].empty()) sent = SendNextChunk(l, streams[p], now);
     }
     if (!sent) break;
-  }
-}
-
-bool TransportCore::SendNextChunk(Link& l, int priority, int64_t now) {
-  // Among this priority's streams routed over `l`, the chunk published first goes first.
-  OutStream* best = nullptr;
-  size_t best_mi = 0;
-  uint32_t best_ci = 0;
-  for (auto& [key, s] : out_) {
-    if (s.messages.empty()) continue;
-    Topic* t = FindTopic(s.topic_id);
-    if (!t || t->options.priority != priority) continue;
-    auto hop = next_hops_.find(s.dest);
-    if (hop == next_hops_.end() || hop->second != l.peer) continue;
-    if (s.in_flight_bytes >= options_.stream_window_bytes) continue;
-    bool found = false;
-    for (size_t mi = s.first_unsent; mi < s.messages.size() && !found; ++mi) {
-      const OutMessage& m = s.messages[mi];
-      if (best && m.sent_time_ns >= best->messages[best_mi].sent_time_ns) break;
-      for (uint32_t ci = 0; ci < m.chunk_count; ++ci) {
-        if (m.chunk_tx_ns[ci] >= 0) continue;  // sent and not re-marked, or acknowledged
-        best = &s;
-        best_mi = mi;
-        best_ci = ci;
-        found = true;
-        break;
-      }
-      if (!found && mi == s.first_unsent) ++s.first_unsent;
-    }
-  }
-  if (!best) return false;
-  OutStream& s = *best;
-  OutMessage& m = s.messages[best_mi];
-  const Topic* t = FindTopic(s.topic_id);
-  const size_t size = m.payload->size();
-  const size_t chunk_len = (size + m.chunk_count - 1) / std::max<uint32_t>(1, m.chunk_count);
-  const size_t off = std::min(size, best_ci * chunk_len);
-  const size_t len = std::min(size - off, chunk_len);
-  if (!BudgetAllows(l, s.topic_id, len + 128, now)) return false;
-  wire::LinkMessage msg;
-  wire::Data* d = msg.mutable_data();
-  d->set_origin(options_.self.value());
-  d->set_destination(s.dest.value());
-  d->set_topic_id(s.topic_id);
-  d->set_reliable(true);
-  d->set_priority(static_cast<uint32_t>(priority));
-  d->set_stream_epoch(stream_epoch_);
-  d->set_seq(m.first_seq + best_ci);
-  d->set_base_seq(s.messages.front().first_seq);
-  d->set_message_index(m.index);
-  d->set_chunk_index(best_ci);
-  d->set_chunk_count(m.chunk_count);
-  d->set_message_bytes(size);
-  d->set_payload_version(m.version);
-  d->set_sent_time_ns(m.sent_time_ns);
-  d->set_payload(m.payload->data() + off, len);
-  if (!SendBody(l, Channel::kReliable, false, msg.SerializeAsString(), s.topic_id)) return false;
-  int64_t& tx = m.chunk_tx_ns[best_ci];
-  const bool resend = tx == -2;
-  tx = now;
-  if (s.in_flight_bytes == 0) s.last_progress_ns = now;
-  s.in_flight_bytes += len;
-  SendStats& st = tx_stats_[{s.dest, t->name}];
-  ++st.chunks_sent;
-  if (resend) ++st.chunks_retransmitted;
-  return true;
-}
-
-void TransportCore::MarkForResend(RobotId dest) {
-  for (auto& [key, s] : out_) {
-    if (s.dest != dest) continue;
-    for (OutMessage& m : s.messages) {
-      for (uint32_t ci = 0; ci < m.chunk_count; ++ci) {
-        int64_t& tx = m.chunk_tx_ns[ci];
-        if (m.first_seq + ci <= s.acked_seq) {
-          tx = std::numeric_limits<int64_t>::max();
-        } else if (tx >= 0) {
-          tx = -2;
-        }
-      }
-    }
-    s.in_flight_bytes = 0;
-    s.first_unsent = 0;
   }
 }
 
@@ -308,37 +247,6 @@ void TransportCore::EnqueueRelay(Link& l, int priority, QueuedFrame f) {
   l.queues[priority].push_back(std::move(f));
 }
 
-void TransportCore::FlushAcks(int64_t now) {
-  std::map<RobotId, wire::LinkMessage> acks;
-  for (auto& [key, s] : in_) {
-    if (s.epoch == 0) continue;
-    const bool due = s.ack_dirty && now - s.last_ack_ns >= SecondsToNs(options_.ack_interval_s);
-    // Refresh acks of recently active streams in case the last one was lost with a link.
-    const bool refresh = !s.ack_dirty && s.last_ack_ns >= 0 && now - s.last_ack_ns >= kNsPerSecond &&
-                         now - s.last_rx_ns < 10 * kNsPerSecond;
-    if (!due && !refresh) continue;
-    if (!next_hops_.count(key.first)) continue;
-    wire::LinkMessage& msg = acks[key.first];
-    wire::Ack* a = msg.mutable_ack();
-    a->set_origin(options_.self.value());
-    a->set_destination(key.first.value());
-    wire::StreamAck* sa = a->add_streams();
-    sa->set_topic_id(key.second);
-    sa->set_stream_epoch(s.epoch);
-    sa->set_acked_seq(s.delivered_seq);
-    s.ack_dirty = false;
-    s.last_ack_ns = now;
-  }
-  for (auto& [dest, msg] : acks) {
-    Link* l = FindLink(next_hops_[dest]);
-    if (!l) continue;
-    QueuedFrame f;
-    f.channel = Channel::kReliable;
-    msg.SerializeToString(&f.body);
-    l->control.push_back(std::move(f));
-  }
-}
-
 void TransportCore::LinkDown(Link& l, int64_t now) {
   if (!l.authenticated) return;
   l.authenticated = false;
@@ -352,7 +260,7 @@ void TransportCore::LinkDown(Link& l, int64_t now) {
   l.queued_bytes = 0;
   // Whatever went through this link may be lost with its queues.
   for (const auto& [dest, hop] : next_hops_)
-    if (hop == l.peer) MarkForResend(dest);
+    if (hop == l.peer) MarkForResend(dest, false);
   routes_dirty_ = true;
 }
 

@@ -1,7 +1,14 @@
 // The ENet/UDP driver: one ENet host per robot process.
 //
-// Fault injection happens on raw UDP datagrams, below ENet, so ENet's reliability sees the loss
-// and retransmits: the host's `intercept` callback receives every datagram first; the shaper
+// Every frame is one ENet *unsequenced, unreliable* packet (a chunk fits one datagram; larger
+// unreliable messages use unreliable fragments): ENet manages connections, the core recovers
+// reliable streams end to end. ENet's packet throttle (which drops unreliable packets when
+// RTTs vary) is pinned open, and ENet's own timeouts are pushed out of the way: link liveness
+// is the core's heartbeat timeout, which resets the ENet peer; a connection attempt that does
+// not complete within link_timeout_s is abandoned and dialled again.
+//
+// Fault injection happens on raw UDP datagrams, below ENet: the host's `intercept` callback
+// receives every datagram first; the shaper
 // drops it, passes it, or holds it. A held datagram is handed back to ENet later by sending a
 // tiny "wake" datagram from a private socket to the host: the intercept recognises it and swaps
 // in the due datagram (buffer and original source address) before ENet parses it.
@@ -25,7 +32,6 @@
 
 namespace chorus::comms {
 
-using internal::Channel;
 using internal::DriverEvent;
 using internal::DriverLinkCounters;
 
@@ -35,6 +41,15 @@ class EnetDriver;
 thread_local EnetDriver* tls_driver = nullptr;
 
 uint64_t AddressKey(const ENetAddress& a) { return (uint64_t{a.host} << 16) | a.port; }
+
+// ENet must neither drop our unreliable packets (its throttle) nor time a link out (its
+// reliable pings would, at 45 % loss); see the file comment.
+void TamePeer(ENetPeer* p) {
+  p->packetThrottleDeceleration = 0;
+  p->packetThrottle = ENET_PEER_PACKET_THROTTLE_SCALE;
+  // Limit 2^16 (times the first RTO must fit 32 bits); 86e6 ms is just under ENet's time wrap.
+  enet_peer_timeout(p, 1u << 16, 86000000, 86000000);
+}
 
 class EnetDriver final : public internal::LinkDriver {
  public:
@@ -52,7 +67,7 @@ class EnetDriver final : public internal::LinkDriver {
                              me->address + "'");
     bind.port = me->port;
     const size_t peers = 2 * options_.roster.robots.size() + 8;
-    host_ = enet_host_create(&bind, peers, 2, 0, 0);
+    host_ = enet_host_create(&bind, peers, 1, 0, 0);
     if (!host_)
       return IoError("cannot bind UDP " + me->address + ":" + std::to_string(me->port) +
                      " for robot " + std::to_string(me->id.value()));
@@ -106,28 +121,26 @@ class EnetDriver final : public internal::LinkDriver {
     DropPeer(it->second);
     it->second.next_dial_ns = clock_->NowNs();
   }
-  bool Send(RobotId peer, Channel ch, std::vector<uint8_t> frame) override {
+  bool Send(RobotId peer, std::vector<uint8_t> frame) override {
     auto it = slots_.find(peer);
     if (it == slots_.end() || !it->second.peer || it->second.peer->state != ENET_PEER_STATE_CONNECTED)
       return false;
     Slot& s = it->second;
-    const enet_uint32 flags = ch == Channel::kReliable
-                                  ? ENET_PACKET_FLAG_RELIABLE
-                                  : (ENET_PACKET_FLAG_UNSEQUENCED | ENET_PACKET_FLAG_UNRELIABLE_FRAGMENT);
-    ENetPacket* p = enet_packet_create(frame.data(), frame.size(), flags);
+    ENetPacket* p = enet_packet_create(frame.data(), frame.size(),
+                                       ENET_PACKET_FLAG_UNSEQUENCED | ENET_PACKET_FLAG_UNRELIABLE_FRAGMENT);
     if (!p) return false;
-    p->userData = &s.in_flight;
+    p->userData = &s.queued;
     p->freeCallback = &EnetDriver::OnPacketFree;
-    s.in_flight += frame.size();
-    if (enet_peer_send(s.peer, static_cast<enet_uint8>(ch), p) != 0) {
+    s.queued += frame.size();
+    if (enet_peer_send(s.peer, 0, p) != 0) {
       enet_packet_destroy(p);
       return false;
     }
     return true;
   }
-  uint64_t InFlightBytes(RobotId peer) const override {
+  uint64_t QueuedBytes(RobotId peer) const override {
     auto it = slots_.find(peer);
-    return it == slots_.end() ? 0 : it->second.in_flight;
+    return it == slots_.end() ? 0 : it->second.queued;
   }
   void Wait(int64_t max_wait_ns) override {
     if (!host_) return;
@@ -150,6 +163,8 @@ class EnetDriver final : public internal::LinkDriver {
       ENetBuffer b{wake_magic_, sizeof(wake_magic_)};
       enet_socket_send(wake_, &host_wake_target_, &b, 1);
     }
+    for (auto& [id, s] : slots_)
+      if (s.peer) TamePeer(s.peer);
     ENetEvent ev;
     for (int guard = 0; guard < 4096; ++guard) {
       const int r = enet_host_service(host_, &ev, 0);
@@ -178,11 +193,8 @@ class EnetDriver final : public internal::LinkDriver {
     c.bytes_received = s.bytes_received;
     c.datagrams_received = s.datagrams_received;
     c.injected = s.shaper->counters();
-    c.in_flight_bytes = s.in_flight;
-    if (s.peer && s.peer->state == ENET_PEER_STATE_CONNECTED) {
-      c.rtt_ms = s.peer->roundTripTime;
-      c.packet_loss = static_cast<double>(s.peer->packetLoss) / static_cast<double>(ENET_PEER_PACKET_LOSS_SCALE);
-    }
+    c.queued_bytes = s.queued;
+    if (s.peer && s.peer->state == ENET_PEER_STATE_CONNECTED) c.rtt_ms = s.peer->roundTripTime;
     return c;
   }
   void HostCounters(StatsSnapshot* s) const override {
@@ -226,9 +238,10 @@ class EnetDriver final : public internal::LinkDriver {
     ENetPeer* peer = nullptr;
     bool allowed = false;
     int64_t next_dial_ns = 0;
+    int64_t dial_ns = 0;  // when our pending connection attempt started
     int64_t down_since_ns = 0;
     double backoff_s = 0.2;
-    uint64_t in_flight = 0;
+    uint64_t queued = 0;  // bytes handed to ENet, not yet written to the socket
     uint64_t bytes_sent = 0, datagrams_sent = 0, bytes_received = 0, datagrams_received = 0;
     uint64_t scenario_dropped = 0;
     std::unique_ptr<LinkShaper> shaper;
@@ -324,13 +337,20 @@ class EnetDriver final : public internal::LinkDriver {
   void Dial(int64_t t_ns) {
     const double grace_s = std::max(2.0, 2 * options_.backoff_max_s);
     for (auto& [id, s] : slots_) {
+      // ENet no longer gives up on a connection attempt by itself: we do.
+      if (s.peer && s.peer->state != ENET_PEER_STATE_CONNECTED &&
+          t_ns - s.dial_ns > SecondsToNs(options_.link_timeout_s)) {
+        DropPeer(s);
+        s.down_since_ns = s.dial_ns;  // keep the grace period running from the first attempt
+      }
       if (!s.allowed || s.peer || t_ns < s.next_dial_ns) continue;
       // The lower id dials; the higher one only after a grace period without any connection
       // (the lower one may hold a stale connection to our previous process).
       if (options_.self > id && t_ns - s.down_since_ns < SecondsToNs(grace_s)) continue;
-      ENetPeer* p = enet_host_connect(host_, &s.address, 2, options_.self.value());
+      ENetPeer* p = enet_host_connect(host_, &s.address, 1, options_.self.value());
       if (!p) continue;
       Attach(s, p);
+      s.dial_ns = t_ns;
       s.next_dial_ns = t_ns + SecondsToNs(s.backoff_s);
       s.backoff_s = std::min(options_.backoff_max_s, 2 * s.backoff_s);
     }
@@ -340,7 +360,7 @@ class EnetDriver final : public internal::LinkDriver {
     s.peer = p;
     p->data = &s;
     by_connect_id_[p->connectID] = s.robot;
-    enet_peer_timeout(p, 32, 15000, 30000);
+    TamePeer(p);
   }
 
   void HandleEvent(ENetEvent& ev, int64_t t_ns) {
@@ -361,12 +381,13 @@ class EnetDriver final : public internal::LinkDriver {
           // connection is stale).
           const bool was_connected = s.peer->state == ENET_PEER_STATE_CONNECTED;
           DropPeer(s);
-          if (was_connected) events_->push_back({DriverEvent::Kind::kDisconnected, s.robot, Channel::kReliable, {}});
+          if (was_connected) events_->push_back({DriverEvent::Kind::kDisconnected, s.robot, {}});
         }
         if (s.peer != ev.peer) Attach(s, ev.peer);
         by_connect_id_[ev.peer->connectID] = s.robot;
+        TamePeer(ev.peer);  // the handshake carried the remote's throttle settings
         s.backoff_s = options_.backoff_min_s;
-        events_->push_back({DriverEvent::Kind::kConnected, s.robot, Channel::kReliable, {}});
+        events_->push_back({DriverEvent::Kind::kConnected, s.robot, {}});
         return;
       }
       case ENET_EVENT_TYPE_DISCONNECT: {
@@ -376,16 +397,15 @@ class EnetDriver final : public internal::LinkDriver {
         s->peer = nullptr;
         s->down_since_ns = t_ns;
         s->next_dial_ns = std::max(s->next_dial_ns, t_ns + SecondsToNs(s->backoff_s));
-        events_->push_back({DriverEvent::Kind::kDisconnected, s->robot, Channel::kReliable, {}});
+        events_->push_back({DriverEvent::Kind::kDisconnected, s->robot, {}});
         return;
       }
       case ENET_EVENT_TYPE_RECEIVE: {
         auto* s = static_cast<Slot*>(ev.peer->data);
-        if (s && s->peer == ev.peer && ev.channelID < 2) {
+        if (s && s->peer == ev.peer && ev.channelID == 0) {
           DriverEvent e;
           e.kind = DriverEvent::Kind::kFrame;
           e.peer = s->robot;
-          e.channel = static_cast<Channel>(ev.channelID);
           e.bytes.assign(ev.packet->data, ev.packet->data + ev.packet->dataLength);
           events_->push_back(std::move(e));
         }

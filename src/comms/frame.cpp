@@ -28,7 +28,7 @@ uint64_t Get64(const uint8_t* p) {
 
 constexpr uint8_t kMagic0 = 'C';
 constexpr uint8_t kMagic1 = 'H';
-constexpr uint8_t kKnownFlags = kFrameFlagHandshake | kFrameFlagUnreliable;
+constexpr uint8_t kKnownFlags = kFrameFlagHandshake;
 static_assert(crypto_auth_BYTES == kFrameMacBytes);
 static_assert(crypto_auth_KEYBYTES == kTeamKeyBytes);
 
@@ -135,12 +135,11 @@ FrameVerdict FrameGate::Check(std::span<const uint8_t> bytes, Accepted* out) {
   if (h.sender_incarnation < s.incarnation) return FrameVerdict::kStaleIncarnation;
   if (h.sender_incarnation > s.incarnation) {
     s.incarnation = h.sender_incarnation;
-    for (auto& w : s.windows) w.Reset();
+    s.window.Reset();
     out->new_incarnation = true;
   }
-  ReplayWindow& w = s.windows[(h.flags & kFrameFlagUnreliable) ? 1 : 0];
-  if (w.Seen(h.counter)) return FrameVerdict::kReplayed;
-  w.Mark(h.counter);
+  if (s.window.Seen(h.counter)) return FrameVerdict::kReplayed;
+  s.window.Mark(h.counter);
   return FrameVerdict::kAccepted;
 }
 

@@ -1,7 +1,8 @@
 #pragma once
 // What the transport core needs from a network: links to the roster's robots that carry opaque
-// frames on a reliable-ordered and an unreliable channel. Implemented over ENet (one host per
-// process, faults injected on raw datagrams) and in memory (faults injected on frames).
+// frames as best-effort datagrams (each may be lost, duplicated, delayed or reordered; the core
+// recovers reliable streams end to end). Implemented over ENet (one host per process, ENet
+// unsequenced packets, faults injected on raw datagrams) and in memory (faults on frames).
 
 #include <cstdint>
 #include <vector>
@@ -11,13 +12,10 @@
 
 namespace chorus::comms::internal {
 
-enum class Channel : uint8_t { kReliable = 0, kUnreliable = 1 };
-
 struct DriverEvent {
   enum class Kind { kConnected, kDisconnected, kFrame };
   Kind kind = Kind::kFrame;
   RobotId peer;
-  Channel channel = Channel::kReliable;
   std::vector<uint8_t> bytes;
 };
 
@@ -27,8 +25,7 @@ struct DriverLinkCounters {
   uint64_t bytes_received = 0, datagrams_received = 0;
   ShaperCounters injected;
   double rtt_ms = 0.0;
-  double packet_loss = 0.0;
-  uint64_t in_flight_bytes = 0;
+  uint64_t queued_bytes = 0;
 };
 
 class LinkDriver {
@@ -39,10 +36,10 @@ class LinkDriver {
   virtual void SetLinkAllowed(RobotId peer, bool allowed, int64_t t_ns) = 0;
   // Tears down the current connection to `peer` (it will be re-established if allowed).
   virtual void Reset(RobotId peer) = 0;
-  // Hands a frame to the link; false when there is no connection.
-  virtual bool Send(RobotId peer, Channel channel, std::vector<uint8_t> frame) = 0;
-  // Bytes handed to the link and not yet acknowledged (reliable) or sent (unreliable).
-  virtual uint64_t InFlightBytes(RobotId peer) const = 0;
+  // Hands a frame to the link (one best-effort datagram); false when there is no connection.
+  virtual bool Send(RobotId peer, std::vector<uint8_t> frame) = 0;
+  // Bytes handed to the link and not yet written to the socket.
+  virtual uint64_t QueuedBytes(RobotId peer) const = 0;
   // Blocks up to max_wait_ns (transport clock) until traffic may be there. Called without the
   // core's lock; must only touch thread-safe state.
   virtual void Wait(int64_t max_wait_ns) = 0;

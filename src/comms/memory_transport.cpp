@@ -13,10 +13,6 @@
 namespace chorus::comms {
 
 bool MemoryNetworkOptions::IsValid(std::string* why) const {
-  if (!(rto_s > 0) || !std::isfinite(rto_s)) {
-    if (why) *why = "rto_s must be > 0";
-    return false;
-  }
   if (!(connect_delay_s >= 0) || !std::isfinite(connect_delay_s)) {
     if (why) *why = "connect_delay_s must be >= 0";
     return false;
@@ -24,7 +20,6 @@ bool MemoryNetworkOptions::IsValid(std::string* why) const {
   return true;
 }
 
-using internal::Channel;
 using internal::DriverEvent;
 using internal::DriverLinkCounters;
 
@@ -34,9 +29,7 @@ struct MemoryNetwork::Impl {
     uint64_t order;
     RobotId from;
     uint64_t conn;
-    Channel channel;
     std::vector<uint8_t> bytes;
-    bool counts_in_flight;
     bool operator>(const InFlight& o) const {
       return release_ns != o.release_ns ? release_ns > o.release_ns : order > o.order;
     }
@@ -56,8 +49,6 @@ struct MemoryNetwork::Impl {
   struct Directed {
     std::unique_ptr<LinkShaper> shaper;
     uint64_t bytes = 0, datagrams = 0;
-    uint64_t in_flight = 0;
-    int64_t last_reliable_release = 0;
     bool override_faults = false;
     FaultProfile faults;
   };
@@ -92,11 +83,9 @@ struct MemoryNetwork::Impl {
       conns[key] = Conn{next_conn++, false, t + SecondsToNs(options.connect_delay_s)};
     } else if (!want && it != conns.end()) {
       if (it->second.up) {
-        if (ea.alive) ea.events.push_back({DriverEvent::Kind::kDisconnected, b, Channel::kReliable, {}});
-        if (eb.alive) eb.events.push_back({DriverEvent::Kind::kDisconnected, a, Channel::kReliable, {}});
+        if (ea.alive) ea.events.push_back({DriverEvent::Kind::kDisconnected, b, {}});
+        if (eb.alive) eb.events.push_back({DriverEvent::Kind::kDisconnected, a, {}});
       }
-      links[{a, b}].in_flight = 0;
-      links[{b, a}].in_flight = 0;
       conns.erase(it);
     }
   }
@@ -124,43 +113,25 @@ class MemoryDriver final : public internal::LinkDriver {
     allowed = was;
     hub_->Update(self_, peer, t);
   }
-  bool Send(RobotId peer, Channel ch, std::vector<uint8_t> frame) override {
+  bool Send(RobotId peer, std::vector<uint8_t> frame) override {
     std::lock_guard<std::mutex> lock(hub_->mu);
     auto c = hub_->conns.find(MemoryNetwork::Impl::Key(self_, peer));
     if (c == hub_->conns.end() || !c->second.up) return false;
     const int64_t now = hub_->clock->NowNs();
     auto& d = hub_->Link(self_, peer);
-    const size_t n = frame.size();
-    std::vector<int64_t> releases;
-    uint64_t attempts = 1;
-    if (ch == Channel::kReliable) {
-      while (attempts < 64 && d.shaper->DrawLoss()) ++attempts;
-      d.shaper->Admit(now + static_cast<int64_t>(attempts - 1) * SecondsToNs(hub_->options.rto_s), n,
-                      false, &releases);
-      for (int64_t& r : releases) {
-        r = std::max(r, d.last_reliable_release);
-        d.last_reliable_release = r;
-      }
-    } else {
-      d.shaper->Admit(now, n, true, &releases);
-    }
-    d.bytes += n * attempts;
-    d.datagrams += attempts;
+    releases_.clear();
+    d.shaper->Admit(now, frame.size(), true, &releases_);
+    d.bytes += frame.size();
+    d.datagrams += 1;
     auto& inbox = hub_->endpoints[peer].inbox;
-    for (size_t i = 0; i < releases.size(); ++i) {
-      const bool first = i == 0;
-      if (first) d.in_flight += n;
-      inbox.push({releases[i], hub_->next_order++, self_, c->second.id, ch,
-                  i + 1 == releases.size() ? std::move(frame) : frame, first});
-    }
+    for (size_t i = 0; i < releases_.size(); ++i)
+      inbox.push({releases_[i], hub_->next_order++, self_, c->second.id,
+                  i + 1 == releases_.size() ? std::move(frame) : frame});
     hub_->cv.notify_all();
     return true;
   }
-  uint64_t InFlightBytes(RobotId peer) const override {
-    std::lock_guard<std::mutex> lock(hub_->mu);
-    auto it = hub_->links.find({self_, peer});
-    return it == hub_->links.end() ? 0 : it->second.in_flight;
-  }
+  // Frames go onto the simulated wire at once.
+  uint64_t QueuedBytes(RobotId) const override { return 0; }
   void Wait(int64_t max_wait_ns) override {
     if (hub_->clock->Rate() <= 0 || max_wait_ns <= 0) return;
     std::unique_lock<std::mutex> lock(hub_->mu);
@@ -183,8 +154,7 @@ class MemoryDriver final : public internal::LinkDriver {
       for (RobotId r : {key.first, key.second}) {
         auto& ep = hub_->endpoints[r];
         if (ep.alive)
-          ep.events.push_back({DriverEvent::Kind::kConnected, r == key.first ? key.second : key.first,
-                               Channel::kReliable, {}});
+          ep.events.push_back({DriverEvent::Kind::kConnected, r == key.first ? key.second : key.first, {}});
       }
     }
     auto& e = hub_->endpoints[self_];
@@ -193,13 +163,11 @@ class MemoryDriver final : public internal::LinkDriver {
     while (!e.inbox.empty() && e.inbox.top().release_ns <= t_ns) {
       MemoryNetwork::Impl::InFlight f = std::move(const_cast<MemoryNetwork::Impl::InFlight&>(e.inbox.top()));
       e.inbox.pop();
-      auto& d = hub_->links[{f.from, self_}];
-      if (f.counts_in_flight) d.in_flight -= std::min<uint64_t>(d.in_flight, f.bytes.size());
       auto c = hub_->conns.find(MemoryNetwork::Impl::Key(self_, f.from));
       if (c == hub_->conns.end() || c->second.id != f.conn || !c->second.up) continue;
       received_[f.from].first += f.bytes.size();
       received_[f.from].second += 1;
-      events->push_back({DriverEvent::Kind::kFrame, f.from, f.channel, std::move(f.bytes)});
+      events->push_back({DriverEvent::Kind::kFrame, f.from, std::move(f.bytes)});
     }
   }
   DriverLinkCounters Counters(RobotId peer) const override {
@@ -209,7 +177,6 @@ class MemoryDriver final : public internal::LinkDriver {
     if (out != hub_->links.end()) {
       c.bytes_sent = out->second.bytes;
       c.datagrams_sent = out->second.datagrams;
-      c.in_flight_bytes = out->second.in_flight;
     }
     auto in = hub_->links.find({peer, self_});
     if (in != hub_->links.end()) {
@@ -248,6 +215,7 @@ class MemoryDriver final : public internal::LinkDriver {
   std::shared_ptr<MemoryNetwork::Impl> hub_;
   RobotId self_;
   std::map<RobotId, std::pair<uint64_t, uint64_t>> received_;
+  std::vector<int64_t> releases_;
 };
 
 }  // namespace

@@ -43,12 +43,21 @@ void StatsRecorder::Record(const StatsSnapshot& s) {
     j["socket_bytes_received_per_s"] = p ? rate(l.socket_bytes_received, p->socket_bytes_received) : 0.0;
     j["frame_bytes_sent_per_s"] = p ? rate(l.frame_bytes_sent, p->frame_bytes_sent) : 0.0;
     j["rtt_ms"] = l.rtt_ms;
-    j["enet_packet_loss"] = l.enet_packet_loss;
+
     j["injected_lost"] = l.injected.lost;
     j["injected_admitted"] = l.injected.admitted;
     j["queue_frames"] = l.queue_frames;
     j["queue_bytes"] = l.queue_bytes;
-    j["in_flight_bytes"] = l.in_flight_bytes;
+    j["driver_queued_bytes"] = l.driver_queued_bytes;
+    for (const PathSnapshot& ps : s.paths) {
+      if (ps.destination != l.peer) continue;
+      j["path_srtt_s"] = ps.control.srtt_s;
+      j["path_rto_s"] = ps.control.rto_s;
+      j["path_window_bytes"] = ps.control.window_bytes;
+      j["path_in_flight_bytes"] = ps.in_flight_bytes;
+      j["path_lost_by_ack"] = ps.lost_by_ack;
+      j["path_lost_by_timeout"] = ps.lost_by_timeout;
+    }
     nlohmann::json topics = nlohmann::json::object();
     for (const auto& [name, ts] : l.topics) {
       const TopicLinkStats* pt = nullptr;

@@ -9,6 +9,7 @@ namespace {
 constexpr size_t kMaxListEntries = 4096;
 constexpr uint64_t kMaxMessageBytes = uint64_t{1} << 30;
 constexpr uint32_t kMaxChunks = 1u << 20;
+constexpr int kMaxSackRanges = 32;
 
 bool Fail(std::string* why, const char* m) {
   if (why) *why = m;
@@ -52,6 +53,7 @@ bool CheckLinkMessage(const wire::LinkMessage& msg, size_t max_frame_body_bytes,
       if (d.reliable()) {
         if (d.seq() == 0 || d.base_seq() == 0 || d.base_seq() > d.seq())
           return Fail(why, "data: bad seq/base_seq");
+        if (d.transmission() == 0) return Fail(why, "data: transmission 0");
       } else if (d.chunk_count() != 1) {
         return Fail(why, "data: unreliable message in chunks");
       }
@@ -62,8 +64,18 @@ bool CheckLinkMessage(const wire::LinkMessage& msg, size_t max_frame_body_bytes,
       if (static_cast<size_t>(a.streams_size()) > kMaxListEntries) return Fail(why, "ack: too many streams");
       if (a.origin() == kAllRobots.value() || a.destination() == kAllRobots.value())
         return Fail(why, "ack: reserved robot id");
-      for (const auto& s : a.streams())
+      if (a.incarnation() == 0) return Fail(why, "ack: zero incarnation");
+      for (const auto& s : a.streams()) {
         if (s.stream_epoch() == 0) return Fail(why, "ack: stream_epoch 0");
+        if (s.sack_size() % 2 != 0 || s.sack_size() > 2 * kMaxSackRanges)
+          return Fail(why, "ack: selective ranges must be at most 32 pairs");
+        uint64_t prev = s.acked_seq();
+        for (int k = 0; k < s.sack_size(); k += 2) {
+          if (s.sack(k) <= prev || s.sack(k + 1) < s.sack(k))
+            return Fail(why, "ack: selective ranges not ascending above acked_seq");
+          prev = s.sack(k + 1);
+        }
+      }
       return true;
     }
     case wire::LinkMessage::BODY_NOT_SET:

@@ -114,7 +114,6 @@ TEST(MemoryTransport, ExactlyOnceInOrderUnderLossStallsDisconnectionAndRestart) 
     // Robot 3 loses every link for 20 s.
     for (int r = 0; r < 3; ++r) o.scenario.outages.push_back({RobotId(3), RobotId(r), 10.0, 30.0});
     o.state_file = (dir / ("robot" + std::to_string(o.self.value()) + ".state")).string();
-    o.retransmit_timeout_s = 5.0;
   });
   std::mt19937_64 rng(42);
   for (int step = 0; step < 50 * 200; ++step) {  // 50 s

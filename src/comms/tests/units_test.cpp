@@ -69,9 +69,10 @@ TEST(Frame, GateRejectsReplaysOtherReceiversAndOldIncarnations) {
   EXPECT_EQ(gate.Check(SealFrame(Header(1, 2, 50), body, key), &a), FrameVerdict::kStaleIncarnation);
   // Out-of-order counters inside the window are fine once; far behind is a replay.
   FrameGate g2(RobotId(2), 200, key, 1024);
-  for (uint64_t c : {10ull, 5ull, 7ull, 6000ull}) EXPECT_EQ(g2.Check(SealFrame(Header(1, 2, c), body, key), &a), FrameVerdict::kAccepted);
-  EXPECT_EQ(g2.Check(SealFrame(Header(1, 2, 7), body, key), &a), FrameVerdict::kReplayed);
-  EXPECT_EQ(g2.Check(SealFrame(Header(1, 2, 11), body, key), &a), FrameVerdict::kReplayed);
+  for (uint64_t c : {10ull, 5ull, 7ull, 70000ull, 10000ull})
+    EXPECT_EQ(g2.Check(SealFrame(Header(1, 2, c), body, key), &a), FrameVerdict::kAccepted) << c;
+  EXPECT_EQ(g2.Check(SealFrame(Header(1, 2, 10000), body, key), &a), FrameVerdict::kReplayed);
+  EXPECT_EQ(g2.Check(SealFrame(Header(1, 2, 11), body, key), &a), FrameVerdict::kReplayed);  // behind
 }
 
 TEST(Faults, ShaperLossRateDelaysStallsAndCap) {
@@ -232,7 +233,7 @@ TEST(ReceivePath, HostileBytesAreCountedDropsNeverCrashes) {
       junk[2] = kWireVersion;
       junk[3] = 0;
     }
-    t.InjectFrameForTest(RobotId(1), internal::Channel::kReliable, junk);
+    t.InjectFrameForTest(RobotId(1), junk);
   }
   // Authentic frames with garbage bodies: accepted by the gate, rejected by the decoder.
   for (uint64_t c = 1; c <= 50; ++c) {
@@ -244,7 +245,7 @@ TEST(ReceivePath, HostileBytesAreCountedDropsNeverCrashes) {
     h.counter = c;
     std::vector<uint8_t> body(c * 3);
     for (auto& b : body) b = static_cast<uint8_t>(rng());
-    t.InjectFrameForTest(RobotId(1), internal::Channel::kReliable, SealFrame(h, body, o.key));
+    t.InjectFrameForTest(RobotId(1), SealFrame(h, body, o.key));
   }
   const StatsSnapshot s = t.Stats();
   EXPECT_EQ(s.drops.malformed_frame + s.drops.bad_mac + s.drops.oversized, 2000u);

@@ -1,16 +1,17 @@
 #pragma once
-// The authenticated frame around every message between two neighbours (ENet packet payload or
-// in-memory frame). Fixed little-endian header, protobuf body (wire.proto: LinkMessage), MAC:
+// The authenticated frame around every message between two neighbours (one best-effort ENet
+// datagram, or one in-memory frame). Fixed little-endian header, protobuf body (wire.proto:
+// LinkMessage), MAC:
 //
 //   off size field
 //     0    2 magic "CH"
 //     2    1 wire version (kWireVersion)
-//     3    1 flags: bit0 = handshake (receiver incarnation may be 0), bit1 = unreliable channel
+//     3    1 flags: bit0 = handshake (receiver incarnation may be 0); other bits must be 0
 //     4    4 sender robot id
 //     8    8 sender process incarnation
 //    16    4 receiver robot id
 //    20    8 receiver process incarnation as known by the sender (0 only in handshakes)
-//    28    8 counter, per (sender incarnation, receiver, channel), strictly increasing
+//    28    8 counter, per (sender incarnation, receiver), strictly increasing
 //    36    4 body length in bytes
 //    40    n body
 //  40+n   32 HMAC-SHA-512-256 (crypto_auth) under the team key over bytes [0, 40+n)
@@ -29,12 +30,12 @@
 
 namespace chorus::comms {
 
-constexpr uint8_t kWireVersion = 1;
+// 2: one best-effort channel, selective acknowledgements (version 1 had a reliable channel).
+constexpr uint8_t kWireVersion = 2;
 constexpr size_t kFrameHeaderBytes = 40;
 constexpr size_t kFrameMacBytes = 32;
 constexpr size_t kFrameOverheadBytes = kFrameHeaderBytes + kFrameMacBytes;
 constexpr uint8_t kFrameFlagHandshake = 1;
-constexpr uint8_t kFrameFlagUnreliable = 2;
 
 struct FrameHeader {
   uint8_t version = kWireVersion;
@@ -65,10 +66,11 @@ const char* ToString(FrameVerdict v);
 FrameVerdict OpenFrame(std::span<const uint8_t> bytes, const TeamKey& key, size_t max_body_bytes,
                        FrameHeader* header, std::span<const uint8_t>* body);
 
-// Sliding window of counters already accepted (4096 wide).
+// Sliding window of counters already accepted (65536 wide: frames of one link can arrive
+// seconds late behind thousands of newer ones when a link stalls).
 class ReplayWindow {
  public:
-  static constexpr uint64_t kWidth = 4096;
+  static constexpr uint64_t kWidth = 65536;
   bool Seen(uint64_t counter) const;  // true for replays and counters behind the window
   void Mark(uint64_t counter);
   void Reset() { highest_ = 0; bits_.fill(0); }
@@ -96,7 +98,7 @@ class FrameGate {
  private:
   struct SenderState {
     uint64_t incarnation = 0;
-    std::array<ReplayWindow, 2> windows;  // per channel
+    ReplayWindow window;
   };
   RobotId self_;
   uint64_t self_incarnation_;

@@ -2,11 +2,10 @@
 // The in-memory transport: N robot endpoints in one process with the same core (topics,
 // authentication, routing, reliable streams, scenarios, statistics) as the ENet transport, for
 // single-process tests of later modules. Frames travel through a shared MemoryNetwork that
-// applies each endpoint's FaultProfile to the frames arriving at it: on the unreliable channel
-// loss, duplication, reordering, delay and stalls; on the reliable channel (like ENet's) every
-// loss becomes a retransmission after `rto_s` (counted as bytes sent), order is kept, and delay,
-// stalls and the bandwidth cap apply. A link that the scenario takes down loses its frames in
-// flight, as an ENet connection does.
+// applies each endpoint's FaultProfile to the frames arriving at it, exactly as the ENet
+// transport does to datagrams: loss, duplication, reordering, delay, stalls and the bandwidth
+// cap. A link that the scenario takes down loses its frames in flight, as an ENet connection
+// does.
 //
 // With a ManualClock the whole network is deterministic: advance the clock, then PollAll().
 
@@ -17,8 +16,6 @@
 namespace chorus::comms {
 
 struct MemoryNetworkOptions {
-  // Reliable channel: delay added per simulated retransmission of a lost frame.
-  double rto_s = 0.1;
   // Time between both ends allowing a link and the link being connected.
   double connect_delay_s = 0.01;
   bool IsValid(std::string* why) const;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "chorus/comms/faults.h"
+#include "chorus/comms/path_control.h"
 #include "chorus/graph/ids.h"
 
 namespace chorus::comms {
@@ -35,18 +36,17 @@ struct LinkStats {
   bool up = false;
   uint64_t ups = 0, downs = 0;
   // What this process's socket sent to / received from the neighbour's address (UDP payload
-  // bytes incl. ENet headers and retransmissions; in memory: frame bytes incl. simulated
-  // retransmissions). Received counts are before fault injection.
+  // bytes incl. ENet headers; in memory: frame bytes). Received counts are before fault
+  // injection.
   uint64_t socket_bytes_sent = 0, socket_datagrams_sent = 0;
   uint64_t socket_bytes_received = 0, socket_datagrams_received = 0;
   // Authenticated frames of this layer (all kinds) handed to / accepted from the link.
   uint64_t frames_sent = 0, frame_bytes_sent = 0;
   uint64_t frames_received = 0, frame_bytes_received = 0;
   ShaperCounters injected;       // faults injected on the incoming direction
-  double rtt_ms = 0.0;           // ENet's smoothed round-trip time (memory: 0)
-  double enet_packet_loss = 0.0; // ENet's estimate of reliable packet loss, 0..1
+  double rtt_ms = 0.0;           // ENet's round-trip time of its pings (memory: 0)
   uint64_t queue_frames = 0, queue_bytes = 0;  // waiting in our priority queues
-  uint64_t in_flight_bytes = 0;                // handed to the driver, not yet acknowledged
+  uint64_t driver_queued_bytes = 0;            // handed to the driver, not yet on the socket
   std::map<std::string, TopicLinkStats> topics;
 };
 
@@ -63,7 +63,7 @@ struct ReceiveStats {
 struct SendStats {
   uint64_t messages = 0, bytes = 0;
   uint64_t acked_messages = 0;
-  uint64_t chunks_sent = 0, chunks_retransmitted = 0;
+  uint64_t chunks_sent = 0, chunks_retransmitted = 0;  // transmissions; of them not the first
   uint64_t superseded = 0;       // unreliable-latest replaced before leaving
   uint64_t outbox_bytes = 0, outbox_messages = 0;
   uint64_t refused = 0;          // Publish failed (outbox full)
@@ -90,12 +90,24 @@ struct DropCounters {
   uint64_t Total() const;
 };
 
+// Reliable streams from this robot to one destination (all topics): loss recovery and the
+// congestion window (path_control.h).
+struct PathSnapshot {
+  RobotId destination;
+  PathStats control;
+  uint64_t in_flight_bytes = 0;   // chunks sent, neither acknowledged nor declared lost
+  uint64_t lost_by_ack = 0;       // declared lost because a later chunk was acknowledged
+  uint64_t lost_by_timeout = 0;   // declared lost because their timeout expired
+  uint64_t resets = 0;            // route changes, link losses and restarts of the destination
+};
+
 struct StatsSnapshot {
   int64_t t_ns = 0;
   RobotId self;
   std::vector<LinkStats> links;
   std::map<std::pair<RobotId, std::string>, ReceiveStats> received;
   std::map<std::pair<RobotId, std::string>, SendStats> sent;
+  std::vector<PathSnapshot> paths;
   DropCounters drops;
   uint64_t messages_accepted = 0;  // application messages delivered (all topics)
   // Host-level socket counters of the driver (ENet: host->totalSentData etc.).

@@ -12,10 +12,20 @@
 // Threading: every method may be called from any thread (one internal mutex); callbacks run on
 // the thread that calls Poll(), without the mutex held (they may Publish).
 //
-// Reliable delivery (kReliableOrdered) is end to end: each (origin, destination, topic) stream
-// numbers its chunks, the destination acknowledges cumulatively, and the origin keeps every
-// unacknowledged message and sends it again when the route changes, the first-hop link drops,
-// the destination restarts, or after retransmit_timeout_s. What survives a restart:
+// Every frame travels as one best-effort datagram (ENet unsequenced packets: ENet only manages
+// connections; faults are injected on the raw datagrams). Reliable delivery (kReliableOrdered)
+// is end to end, done here and not by ENet:
+//  - each (origin, destination, topic) stream numbers its chunks; a message is cut into chunks
+//    of chunk_bytes (one datagram each), so a lost datagram costs one chunk, not a keyframe;
+//  - the destination acknowledges cumulatively up to the last delivered message and selectively
+//    (ranges) every chunk it holds beyond; acks echo one chunk transmission for RTT samples;
+//  - the origin declares a chunk lost when a chunk sent later (by more than a reorder window)
+//    was acknowledged, or when its retransmission timeout expires (RTT-based, bounded backoff,
+//    see path_control.h), and sends only lost chunks again; it also resends what was in
+//    flight when the route changes, the first-hop link drops or the destination restarts;
+//  - a congestion window per destination (delay-based, not loss-based) bounds the chunks in
+//    flight; on every link, frames go out by priority (control, then 7 .. 0).
+// What survives a restart:
 //  - without a state file: a restarted sender starts new streams (new epoch); its messages that
 //    were not acknowledged before it died are lost; a receiver counts the epoch change
 //    (stream_resets) and never delivers a message of an old epoch after one of the new.
@@ -23,10 +33,11 @@
 //    delivered to the old process just before it died can be delivered again to the new one).
 //  - with TransportOptions::state_file: Publish appends the message to the file before it
 //    returns, acknowledgements and delivered high-water marks are appended as they happen, and
-//    a restarted process resumes the same streams (same epoch, same message numbers). Every
-//    published message is then delivered exactly once and in order, except that a receiver
-//    killed between a delivery callback and the append of its high-water mark (microseconds)
-//    gets that message again after the restart.
+//    a restarted process resumes the same streams (same epoch, same message numbers). A
+//    receiver acknowledges a message only after its delivery (callback or inbox) and the append
+//    of its high-water mark. Every published message is then delivered exactly once and in
+//    order, except that a receiver killed between a delivery callback and the append of its
+//    high-water mark (microseconds) gets that message again after the restart.
 
 #include <functional>
 #include <memory>
@@ -38,6 +49,7 @@
 #include "chorus/comms/auth.h"
 #include "chorus/comms/clock.h"
 #include "chorus/comms/faults.h"
+#include "chorus/comms/path_control.h"
 #include "chorus/comms/roster.h"
 #include "chorus/comms/scenario.h"
 #include "chorus/comms/stats.h"
@@ -63,17 +75,21 @@ struct TransportOptions {
   // Reconnect backoff: first retry after backoff_min_s, doubling up to backoff_max_s.
   double backoff_min_s = 0.2;
   double backoff_max_s = 4.0;
-  // An origin resends unacknowledged chunks after this long without progress of the stream.
-  double retransmit_timeout_s = 20.0;
-  // Cumulative acks are sent at most this often per stream (and again on duplicates).
-  double ack_interval_s = 0.05;
-  // Reliable messages are cut into chunks of this size (the unit of priority interleaving).
-  size_t chunk_bytes = 16 << 10;
-  // Bytes a link may hold in the driver (ENet queues, unacknowledged) before our priority
-  // queues stop feeding it.
-  size_t link_window_bytes = 96 << 10;
-  // Unacknowledged chunk bytes per reliable stream in flight at once.
-  size_t stream_window_bytes = 1 << 20;
+  // Retransmission timeout, backoff and congestion window per destination (path_control.h).
+  PathOptions path;
+  // A receiver acknowledges at most this often per stream (the ack also echoes the latest
+  // chunk, so senders subtract the hold time from their RTT samples).
+  double ack_interval_s = 0.02;
+  // Reliable messages are cut into chunks of this size, the unit of loss, retransmission and
+  // priority interleaving. The default keeps a chunk frame inside one ENet datagram (MTU 1400);
+  // larger chunks still work but ENet then splits them and losing any piece loses the chunk.
+  size_t chunk_bytes = 1152;
+  // Bytes a link may hold in the driver (handed over, not yet on the socket) before our
+  // priority queues stop feeding it.
+  size_t link_window_bytes = 64 << 10;
+  // Optional pacing of everything a link sends (token bucket, bytes/s; 0 = none): use it when
+  // the radio's capacity is known. Without it the congestion windows find the capacity.
+  double link_rate_bytes_per_s = 0.0;
   // Receiver: reliable chunks further ahead than this (bytes) of the delivered one are dropped.
   size_t reorder_buffer_bytes = 8 << 20;
   // Bytes of relayed frames queued per outgoing link beyond which relays drop (lowest first).
