@@ -3,6 +3,8 @@
 // the congestion window and loss detection (a chunk sent well before one that arrived is lost;
 // so is a chunk whose timeout expired); only lost chunks are sent again.
 #include <algorithm>
+#include <map>
+#include <set>
 
 #include "core.h"
 
@@ -29,16 +31,24 @@ TransportCore::Path& TransportCore::PathTo(RobotId dest) {
 
 bool TransportCore::SendNextChunk(Link& l, const std::vector<OutStream*>& streams, int64_t now) {
   // Among the streams of one priority, the earliest published message with a pending chunk
-  // goes first (lost chunks of old messages before new ones), if its path's window allows.
-  OutStream* best = nullptr;
+  // goes first (lost chunks of old messages before new ones). Per destination this is strict:
+  // when the earliest message's path window is full, no later message of the same priority to
+  // that destination overtakes it (a small message would otherwise slip into the gap).
+  std::map<RobotId, OutStream*> earliest;  // per destination
   for (OutStream* s : streams) {
     if (s->pending_chunks == 0) continue;
     while (s->first_pending < s->messages.size() && s->messages[s->first_pending].pending == 0)
       ++s->first_pending;
     if (s->first_pending >= s->messages.size()) continue;
+    OutStream*& e = earliest[s->dest];
+    if (!e || s->messages[s->first_pending].sent_time_ns < e->messages[e->first_pending].sent_time_ns)
+      e = s;
+  }
+  OutStream* best = nullptr;
+  for (auto& [dest, s] : earliest) {
     const OutMessage& m = s->messages[s->first_pending];
     if (best && m.sent_time_ns >= best->messages[best->first_pending].sent_time_ns) continue;
-    Path& p = PathTo(s->dest);
+    Path& p = PathTo(dest);
     if (p.in_flight_bytes > 0 && p.in_flight_bytes + Cost(m.ChunkLen()) > p.control.window_bytes()) {
       p.control.OnWindowLimited();
       continue;
@@ -265,14 +275,24 @@ void TransportCore::HandleStreamAcks(RobotId from, const wire::Ack& a, int64_t n
 }
 
 void TransportCore::FlushAcks(int64_t now) {
-  std::map<RobotId, wire::LinkMessage> acks;
+  // An ack is due for an origin when one of its streams has news older than ack_interval_s; it
+  // then carries every stream of that origin with news, so that the origin never sees one
+  // stream's progress without the others' (it would take their chunks for lost).
+  std::set<RobotId> due_origins;
   for (auto& [key, s] : in_) {
     if (s.epoch == 0) continue;
     const bool due = s.ack_dirty && now - s.last_ack_ns >= SecondsToNs(options_.ack_interval_s);
     // Refresh acks of recently active streams in case the last one was lost.
     const bool refresh = !s.ack_dirty && s.last_ack_ns >= 0 && now - s.last_ack_ns >= kNsPerSecond &&
                          now - s.last_rx_ns < 10 * kNsPerSecond;
-    if (!due && !refresh) continue;
+    if (due || refresh) due_origins.insert(key.first);
+  }
+  std::map<RobotId, wire::LinkMessage> acks;
+  for (auto& [key, s] : in_) {
+    if (s.epoch == 0 || !due_origins.count(key.first)) continue;
+    const bool refresh = s.last_ack_ns >= 0 && now - s.last_ack_ns >= kNsPerSecond &&
+                         now - s.last_rx_ns < 10 * kNsPerSecond;
+    if (!s.ack_dirty && !refresh) continue;
     if (!next_hops_.count(key.first)) continue;
     wire::LinkMessage& msg = acks[key.first];
     wire::Ack* a = msg.mutable_ack();

@@ -45,10 +45,13 @@ uint64_t AddressKey(const ENetAddress& a) { return (uint64_t{a.host} << 16) | a.
 // ENet must neither drop our unreliable packets (its throttle) nor time a link out (its
 // reliable pings would, at 45 % loss); see the file comment.
 void TamePeer(ENetPeer* p) {
-  p->packetThrottleDeceleration = 0;
-  p->packetThrottle = ENET_PEER_PACKET_THROTTLE_SCALE;
   // Limit 2^16 (times the first RTO must fit 32 bits); 86e6 ms is just under ENet's time wrap.
   enet_peer_timeout(p, 1u << 16, 86000000, 86000000);
+  // The throttle settings travel in the connect handshake and the dialling side checks that
+  // the remote echoes them: change them only once the connection is established.
+  if (p->state != ENET_PEER_STATE_CONNECTED) return;
+  p->packetThrottleDeceleration = 0;
+  p->packetThrottle = ENET_PEER_PACKET_THROTTLE_SCALE;
 }
 
 class EnetDriver final : public internal::LinkDriver {

@@ -183,8 +183,8 @@ nlohmann::json StatsToJson(const comms::StatsSnapshot& s) {
                      {"injected_admitted", l.injected.admitted}, {"injected_lost", l.injected.lost},
                      {"injected_queue_dropped", l.injected.queue_dropped},
                      {"injected_stalls", l.injected.stalls}, {"rtt_ms", l.rtt_ms},
-                     {"enet_packet_loss", l.enet_packet_loss}, {"queue_bytes", l.queue_bytes},
-                     {"in_flight_bytes", l.in_flight_bytes}, {"topics", topics}});
+                     {"queue_bytes", l.queue_bytes}, {"driver_queued_bytes", l.driver_queued_bytes},
+                     {"topics", topics}});
   }
   j["links"] = links;
   nlohmann::json rx = nlohmann::json::array();
@@ -202,6 +202,14 @@ nlohmann::json StatsToJson(const comms::StatsSnapshot& s) {
                   {"superseded", t.superseded}, {"outbox_bytes", t.outbox_bytes},
                   {"refused", t.refused}});
   j["sent"] = tx;
+  nlohmann::json paths = nlohmann::json::array();
+  for (const comms::PathSnapshot& p : s.paths)
+    paths.push_back({{"destination", p.destination.value()}, {"srtt_s", p.control.srtt_s},
+                     {"rto_s", p.control.rto_s}, {"base_rtt_s", p.control.base_rtt_s},
+                     {"window_bytes", p.control.window_bytes}, {"timeouts", p.control.timeouts},
+                     {"in_flight_bytes", p.in_flight_bytes}, {"lost_by_ack", p.lost_by_ack},
+                     {"lost_by_timeout", p.lost_by_timeout}, {"resets", p.resets}});
+  j["paths"] = paths;
   return j;
 }
 

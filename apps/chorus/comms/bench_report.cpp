@@ -82,7 +82,7 @@ int PrintBenchReport(const std::vector<nlohmann::json>& results, const NetFlags&
   std::cout << "comms-bench: " << n << " robots, scenario " << net.scenario << ", loss " << net.loss
             << ", delays up to " << net.delay_max_s << " s, " << net.workload.duration_s
             << " s of publishing + " << std::fixed << std::setprecision(1) << drain_s << " s drain\n";
-  std::cout << "link   delay_avg_s delay_max_s  socket_kB/s  pose_kB/s keyframe_kB/s state_kB/s  injected_loss  enet_loss  queue_kB\n";
+  std::cout << "link   delay_avg_s delay_max_s  socket_kB/s  pose_kB/s keyframe_kB/s state_kB/s  injected_loss  rtx_share  queue_kB\n";
   nlohmann::json links = nlohmann::json::array();
   double delay_max = 0, delay_sum = 0, lost = 0, admitted = 0;
   uint64_t delay_n = 0;
@@ -106,13 +106,24 @@ int PrintBenchReport(const std::vector<nlohmann::json>& results, const NetFlags&
       };
       const double inj_lost = (*ba)["injected_lost"].get<double>(), inj_adm = (*ba)["injected_admitted"].get<double>();
       const double sock_rate = (*ab)["socket_bytes_sent"].get<double>() / run_s / 1e3;
-      const double queue_kb = ((*ab)["queue_bytes"].get<double>() + (*ab)["in_flight_bytes"].get<double>()) / 1e3;
+      // Reliable chunks a sent to b (all topics) and how many of them were retransmissions; what
+      // is still queued for b (priority queues, driver, unacknowledged outbox).
+      double chunks = 0, rtx = 0, outbox = 0;
+      for (const auto& t : results[a]["stats"]["sent"]) {
+        if (t["destination"].get<int>() != b) continue;
+        chunks += t["chunks_sent"].get<double>();
+        rtx += t["chunks_retransmitted"].get<double>();
+        outbox += t["outbox_bytes"].get<double>();
+      }
+      const double rtx_share = chunks > 0 ? rtx / chunks : 0.0;
+      const double queue_kb =
+          ((*ab)["queue_bytes"].get<double>() + (*ab)["driver_queued_bytes"].get<double>() + outbox) / 1e3;
       std::cout << std::setw(2) << a << "->" << std::setw(2) << b << std::setprecision(3) << std::setw(13)
                 << (dn ? dsum / static_cast<double>(dn) : 0.0) << std::setw(12) << dmax << std::setw(13)
                 << std::setprecision(1) << sock_rate << std::setw(11) << topic_rate("pose") << std::setw(14)
                 << topic_rate("keyframe") << std::setw(11) << topic_rate("state") << std::setw(14)
                 << std::setprecision(3) << (inj_adm > 0 ? inj_lost / inj_adm : 0.0) << std::setw(11)
-                << (*ab)["enet_packet_loss"].get<double>() << std::setw(10) << std::setprecision(1) << queue_kb
+                << rtx_share << std::setw(10) << std::setprecision(1) << queue_kb
                 << "\n";
       links.push_back({{"from", a}, {"to", b}, {"delay_avg_s", dn ? dsum / static_cast<double>(dn) : 0.0},
                        {"delay_max_s", dmax}, {"messages", dn}, {"socket_bytes_per_s", sock_rate * 1e3},
@@ -120,7 +131,7 @@ int PrintBenchReport(const std::vector<nlohmann::json>& results, const NetFlags&
                        {"keyframe_bytes_per_s", topic_rate("keyframe") * 1e3},
                        {"state_bytes_per_s", topic_rate("state") * 1e3},
                        {"injected_loss", inj_adm > 0 ? inj_lost / inj_adm : 0.0},
-                       {"enet_packet_loss", (*ab)["enet_packet_loss"]}, {"queue_bytes", queue_kb * 1e3},
+                       {"retransmitted_chunk_share", rtx_share}, {"queue_bytes", queue_kb * 1e3},
                        {"link_downs", (*ab)["downs"]}});
       delay_max = std::max(delay_max, dmax);
       delay_sum += dsum;

@@ -78,7 +78,7 @@ TEST(EnetTransport, ReliableDeliveryUnderSocketLevelLossAndStatisticsMatchTheSoc
       for (const auto& l : st.links)
         std::cerr << "  link " << l.peer.value() << " up " << l.up << " ups " << l.ups << " downs "
                   << l.downs << " sent " << l.frames_sent << " rx " << l.frames_received
-                  << " inflight " << l.in_flight_bytes << " queue " << l.queue_bytes << "\n";
+                  << " driver " << l.driver_queued_bytes << " queue " << l.queue_bytes << "\n";
       for (const auto& [k, ss] : st.sent)
         std::cerr << "  to " << k.first.value() << " " << k.second << " msgs " << ss.messages
                   << " acked " << ss.acked_messages << " chunks " << ss.chunks_sent << " rtx "
@@ -97,7 +97,11 @@ TEST(EnetTransport, ReliableDeliveryUnderSocketLevelLossAndStatisticsMatchTheSoc
   std::vector<StatsSnapshot> s;
   for (auto& r : team.robots) s.push_back(r->Stats());
   for (int a = 0; a < 3; ++a) {
-    uint64_t per_link = 0, frames = 0, lost = 0;
+    uint64_t per_link = 0, frames = 0, lost = 0, chunks = 0, retransmitted = 0;
+    for (const auto& [key, ss] : s[a].sent) {
+      chunks += ss.chunks_sent;
+      retransmitted += ss.chunks_retransmitted;
+    }
     for (const LinkStats& l : s[a].links) {
       per_link += l.socket_bytes_sent;
       frames += l.frame_bytes_sent;
@@ -105,8 +109,10 @@ TEST(EnetTransport, ReliableDeliveryUnderSocketLevelLossAndStatisticsMatchTheSoc
     }
     // Our per-link socket counters add up to ENet's host total exactly.
     EXPECT_EQ(per_link + s[a].host_unattributed_bytes_sent, s[a].host_bytes_sent);
-    // ENet retransmitted what the injected loss dropped: the sockets sent more than the frames.
-    EXPECT_GT(static_cast<double>(per_link), 1.2 * static_cast<double>(frames));
+    // Every frame went out in a datagram (plus ENet's headers and its connection traffic).
+    EXPECT_GT(per_link, frames);
+    // The injected loss (20 % of datagrams, data and acks) made us send chunks again.
+    EXPECT_GT(static_cast<double>(retransmitted), 0.1 * static_cast<double>(chunks));
     EXPECT_GT(lost, 0u);
     EXPECT_EQ(s[a].drops.Total(), 0u);
   }
