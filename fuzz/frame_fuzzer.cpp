@@ -5,7 +5,8 @@
 // Input byte 0 selects the mode: even = the rest are raw bytes as they would arrive from a
 // neighbour; odd = the rest is a frame body that the harness seals under the team key (so the
 // fuzzer reaches everything behind the MAC), with the handshake flag given by bit 2, from robot
-// 1 or 2 (bit 3) and one of two sender incarnations (bit 4). The transport's driver is a sink
+// 1 or 2 (bit 3) and one of two sender incarnations (bit 4); bit 5 also publishes a reliable
+// message to both (outgoing streams for hostile acks to hit). The transport's driver is a sink
 // that reports robots 1 and 2 as connected.
 #include <cstdint>
 #include <cstring>
@@ -54,6 +55,7 @@ struct Harness {
     core = std::move(internal::TransportCore::Create(options, &clock)).value();
     core->SetDriver(std::make_unique<SinkDriver>());
     TopicOptions reliable, latest;
+    reliable.max_outbox_bytes = 1 << 20;  // bounded memory: Publish refuses beyond it
     latest.reliability = Reliability::kUnreliableLatest;
     latest.max_message_bytes = 4096;
     (void)core->RegisterTopic("pose", reliable);
@@ -80,6 +82,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     hdr.receiver_incarnation = (mode & 4) ? 0 : h.core->incarnation();
     hdr.counter = ++h.counter;
     h.core->InjectFrameForTest(hdr.sender, SealFrame(hdr, rest, h.options.key));
+  }
+  // Bit 5: also publish a reliable message (1-3 chunks) to robots 1 and 2, so that hostile
+  // acknowledgements meet real outgoing streams with chunks pending, in flight and acked.
+  if (mode & 32) {
+    const std::vector<uint8_t> payload(200 + 900 * (size % 3), static_cast<uint8_t>(size));
+    (void)h.core->Publish("pose", kAllRobots, payload);
   }
   h.clock.Advance(kNsPerMs);
   (void)h.core->Poll(0);

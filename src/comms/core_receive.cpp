@@ -332,6 +332,7 @@ void TransportCore::AcceptChunk(const Topic& t, RobotId origin, InStream& s, wir
   m.origin = origin;
   m.destination = options_.self;
   m.index = d.message_index();
+  m.epoch = s.epoch;
   m.version = d.payload_version();
   m.sent_time_ns = d.sent_time_ns();
   m.received_time_ns = now;
@@ -377,6 +378,7 @@ void TransportCore::ReceiveUnreliable(const Topic& t, RobotId origin, wire::Data
   m.origin = origin;
   m.destination = options_.self;
   m.index = d.message_index();
+  m.epoch = epoch;
   m.version = d.payload_version();
   m.sent_time_ns = d.sent_time_ns();
   m.received_time_ns = now;

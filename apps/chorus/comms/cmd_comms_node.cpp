@@ -26,6 +26,7 @@ constexpr uint32_t kPoseTag = 1, kKeyframeTag = 2, kStateTag = 3;
 
 struct StreamCheck {
   uint64_t last = 0, count = 0, duplicates = 0, out_of_order = 0;
+  uint64_t epoch = 0;  // unreliable: the origin process whose indices `last` counts
 };
 
 std::function<int()> Setup(CLI::App& sub) {
@@ -105,9 +106,16 @@ std::function<int()> Setup(CLI::App& sub) {
       }
       StreamCheck& c = checks[{origin, tag}];
       if (tag == kStateTag) {
-        if (idx <= c.last) ++state_went_back;
-        c.last = std::max(c.last, idx);
+        if (m.epoch > c.epoch) {  // the origin restarted: its indices start again
+          c.epoch = m.epoch;
+          c.last = 0;
+        }
         ++c.count;
+        if (m.epoch < c.epoch || idx <= c.last) {
+          ++state_went_back;
+          return;
+        }
+        c.last = idx;
         return;
       }
       if (idx <= c.last) ++c.duplicates;
@@ -138,6 +146,7 @@ std::function<int()> Setup(CLI::App& sub) {
     double next_stats = now0;
     size_t kf_rr = a->id;
     bool drained_reported = false;
+    uint64_t state_published = 0;
     std::string input;
     bool stop = false;
     while (!stop) {
@@ -159,7 +168,9 @@ std::function<int()> Setup(CLI::App& sub) {
           next_kf += 1.0 / w.keyframe_hz;
         }
         if (w.state_hz > 0 && now >= next_state) {
-          const uint64_t idx = t.Published("state", RobotId(0)) + 1;
+          // Our own counter (this process): the transport counts per destination, and only
+          // reachable robots get unreliable messages.
+          const uint64_t idx = ++state_published;
           auto r = t.Publish("state", kAllRobots, comms_bench::MakePayload(a->id, 0, idx, kStateTag, w.state_bytes));
           if (!r.ok()) return Fail(cmd, r.status().ToString());
           next_state += 1.0 / w.state_hz;
@@ -192,7 +203,7 @@ std::function<int()> Setup(CLI::App& sub) {
         for (const char* topic : {"pose", "keyframe"})
           pub.push_back({{"destination", d.value()}, {"topic", topic}, {"count", t.Published(topic, d)}});
       j["published"] = pub;
-      j["state_published"] = t.Published("state", RobotId(0));
+      j["state_published"] = state_published;
       nlohmann::json rec = nlohmann::json::array();
       for (const auto& [k, c] : checks)
         rec.push_back({{"origin", k.first},

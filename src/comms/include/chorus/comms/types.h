@@ -53,6 +53,10 @@ struct Message {
   RobotId origin;
   RobotId destination;
   uint64_t index = 0;  // 1-based per (origin, destination, topic) stream
+  // The stream's epoch: for unreliable topics the origin's process incarnation (a restarted
+  // origin starts a new epoch and its indices start again at 1); for reliable topics the
+  // origin's stream epoch (kept across restarts with a state file, so indices continue).
+  uint64_t epoch = 0;
   uint32_t version = 0;
   int64_t sent_time_ns = 0;      // origin clock at Publish
   int64_t received_time_ns = 0;  // local clock at delivery
