@@ -42,11 +42,31 @@ thread_local EnetDriver* tls_driver = nullptr;
 
 uint64_t AddressKey(const ENetAddress& a) { return (uint64_t{a.host} << 16) | a.port; }
 
+constexpr enet_uint32 kMaxEnetRetryMs = 1000;
+constexpr enet_uint32 kEnetTimeOverflow = 86400000;  // ENet's wrapping millisecond clock
+
+bool Pending(const ENetPeer& p) {
+  return p.state == ENET_PEER_STATE_CONNECTING || p.state == ENET_PEER_STATE_ACKNOWLEDGING_CONNECT ||
+         p.state == ENET_PEER_STATE_CONNECTION_PENDING || p.state == ENET_PEER_STATE_CONNECTION_SUCCEEDED;
+}
+
 // ENet must neither drop our unreliable packets (its throttle) nor time a link out (its
 // reliable pings would, at 45 % loss); see the file comment.
 void TamePeer(ENetPeer* p) {
   // Limit 2^16 (times the first RTO must fit 32 bits); 86e6 ms is just under ENet's time wrap.
   enet_peer_timeout(p, 1u << 16, 86000000, 86000000);
+  // ENet's reliable commands left are its own control traffic (connect, verify, pings,
+  // disconnect). It doubles their retransmission timeout on every loss without bound, so at
+  // 45 % loss a handshake could wait tens of seconds for its next try: retry at least every
+  // kMaxEnetRetryMs instead.
+  // ENet only looks at its sent commands again at peer->nextTimeout, so that moves too.
+  for (ENetListIterator it = enet_list_begin(&p->sentReliableCommands);
+       it != enet_list_end(&p->sentReliableCommands); it = enet_list_next(it)) {
+    auto* c = reinterpret_cast<ENetOutgoingCommand*>(it);
+    c->roundTripTimeout = std::min<enet_uint32>(c->roundTripTimeout, kMaxEnetRetryMs);
+    const enet_uint32 due = c->sentTime + c->roundTripTimeout;
+    if (due - p->nextTimeout >= kEnetTimeOverflow) p->nextTimeout = due;  // due earlier (wrapping)
+  }
   // The throttle settings travel in the connect handshake and the dialling side checks that
   // the remote echoes them: change them only once the connection is established.
   if (p->state != ENET_PEER_STATE_CONNECTED) return;
@@ -166,8 +186,7 @@ class EnetDriver final : public internal::LinkDriver {
       ENetBuffer b{wake_magic_, sizeof(wake_magic_)};
       enet_socket_send(wake_, &host_wake_target_, &b, 1);
     }
-    for (auto& [id, s] : slots_)
-      if (s.peer) TamePeer(s.peer);
+    TameAndSweep(t_ns);
     ENetEvent ev;
     for (int guard = 0; guard < 4096; ++guard) {
       const int r = enet_host_service(host_, &ev, 0);
@@ -328,6 +347,40 @@ class EnetDriver final : public internal::LinkDriver {
     return pass_now ? 0 : 1;
   }
 
+  // Tames every ENet peer (ours and incoming ones not attached yet) and resets incoming
+  // connection attempts that did not complete within link_timeout_s (ENet, with its timeouts
+  // pushed out, would keep them and their slots forever).
+  void TameAndSweep(int64_t t_ns) {
+    for (size_t i = 0; i < host_->peerCount; ++i) {
+      ENetPeer* p = &host_->peers[i];
+      if (p->state == ENET_PEER_STATE_DISCONNECTED) {
+        stray_since_.erase(p);
+        continue;
+      }
+      TamePeer(p);
+      if (p->data != nullptr) {
+        stray_since_.erase(p);
+        continue;
+      }
+      auto [it, fresh] = stray_since_.try_emplace(p, t_ns);
+      if (!fresh && t_ns - it->second > SecondsToNs(options_.link_timeout_s)) {
+        Log().debug("comms: robot {}: reset a stale incoming attempt from port {}", options_.self.value(),
+                    p->address.port);
+        enet_peer_reset(p);
+        stray_since_.erase(it);
+      }
+    }
+  }
+  // An incoming connection attempt from `address` is under way (not yet a CONNECT event).
+  bool IncomingPending(const ENetAddress& address) const {
+    for (size_t i = 0; i < host_->peerCount; ++i) {
+      const ENetPeer& p = host_->peers[i];
+      if (p.data == nullptr && Pending(p) && p.address.host == address.host && p.address.port == address.port)
+        return true;
+    }
+    return false;
+  }
+
   void DropPeer(Slot& s) {
     if (!s.peer) return;
     by_connect_id_.erase(s.peer->connectID);
@@ -349,8 +402,13 @@ class EnetDriver final : public internal::LinkDriver {
       if (!s.allowed || s.peer || t_ns < s.next_dial_ns) continue;
       // The lower id dials; the higher one only after a grace period without any connection
       // (the lower one may hold a stale connection to our previous process).
-      if (options_.self > id && t_ns - s.down_since_ns < SecondsToNs(grace_s)) continue;
+      // Nor while the lower one's connection attempt is still completing here (two crossed
+      // connections would each be dropped by one side).
+      if (options_.self > id && (t_ns - s.down_since_ns < SecondsToNs(grace_s) || IncomingPending(s.address)))
+        continue;
       ENetPeer* p = enet_host_connect(host_, &s.address, 1, options_.self.value());
+      Log().debug("comms: robot {}: dial robot {} (peer {})", options_.self.value(), id.value(),
+                  static_cast<const void*>(p));
       if (!p) continue;
       Attach(s, p);
       s.dial_ns = t_ns;
@@ -367,6 +425,10 @@ class EnetDriver final : public internal::LinkDriver {
   }
 
   void HandleEvent(ENetEvent& ev, int64_t t_ns) {
+    if (ev.type == ENET_EVENT_TYPE_CONNECT || ev.type == ENET_EVENT_TYPE_DISCONNECT)
+      Log().debug("comms: robot {}: ENet {} port {} (peer {}, outgoing {})", options_.self.value(),
+                  ev.type == ENET_EVENT_TYPE_CONNECT ? "connect" : "disconnect", ev.peer->address.port,
+                  static_cast<const void*>(ev.peer), ev.peer->data != nullptr);
     switch (ev.type) {
       case ENET_EVENT_TYPE_CONNECT: {
         auto who = by_address_.find(AddressKey(ev.peer->address));
@@ -429,6 +491,7 @@ class EnetDriver final : public internal::LinkDriver {
   std::map<RobotId, Slot> slots_;
   std::map<uint64_t, RobotId> by_address_;
   std::map<enet_uint32, RobotId> by_connect_id_;
+  std::map<const ENetPeer*, int64_t> stray_since_;  // unattached peers: when first seen
   std::vector<Held> held_;  // min-heap on release time
   Held current_{};
   std::vector<int64_t> releases_;

@@ -73,6 +73,24 @@ bool VerifyPayload(const std::vector<uint8_t>& p, uint32_t* origin, uint32_t* de
 // Summary of one robot process as written by comms-node (--result).
 nlohmann::json StatsToJson(const comms::StatsSnapshot& s);
 
+// A robot killed at at_s (mission time) and restarted down_s later.
+struct KillWindow {
+  uint32_t robot = 0;
+  double at_s = 0, down_s = 0;
+};
+
+// Reliable deliveries' delay counted from when origin and destination could first reach each
+// other at or after publishing (scenario links, relays, killed robots; 0.1 s resolution), from
+// the robots' receive logs in `workdir` (bench_delay.cpp).
+struct ConnectedDelay {
+  uint64_t messages = 0;
+  uint64_t waited = 0;  // published while origin and destination could not reach each other
+  double sum_s = 0, max_s = 0;
+};
+Result<ConnectedDelay> ComputeConnectedDelay(const NetFlags& net, int robots,
+                                             const std::vector<KillWindow>& kills,
+                                             const std::string& workdir, double horizon_s);
+
 // Aggregates the robots' results: checks every reliable stream (delivered exactly once and in
 // order), prints the per-link table (Table II) and writes the JSON summary. Returns the exit code.
 struct CaptureCount {
@@ -81,6 +99,7 @@ struct CaptureCount {
 int PrintBenchReport(const std::vector<nlohmann::json>& results, const NetFlags& net,
                      const std::vector<bool>& restarted, bool drained, double drain_s,
                      const std::map<uint16_t, CaptureCount>* capture, const std::string& capture_error,
-                     const std::string& json_path, const std::string& workdir);
+                     const ConnectedDelay* connected, const std::string& json_path,
+                     const std::string& workdir);
 
 }  // namespace chorus::app::comms_bench

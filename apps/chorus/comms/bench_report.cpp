@@ -23,7 +23,8 @@ const nlohmann::json* FindLink(const nlohmann::json& stats, uint32_t peer) {
 int PrintBenchReport(const std::vector<nlohmann::json>& results, const NetFlags& net,
                      const std::vector<bool>& restarted, bool drained, double drain_s,
                      const std::map<uint16_t, CaptureCount>* capture, const std::string& capture_error,
-                     const std::string& json_path, const std::string& workdir) {
+                     const ConnectedDelay* connected, const std::string& json_path,
+                     const std::string& workdir) {
   const int n = static_cast<int>(results.size());
   const double run_s = net.workload.duration_s / net.time_scale + drain_s;
   nlohmann::json out;
@@ -173,6 +174,15 @@ int PrintBenchReport(const std::vector<nlohmann::json>& results, const NetFlags&
             << out["table2"]["delay_avg_s"].get<double>() << " s; bandwidth per robot max "
             << bw_max / 1e6 << " MB/s, avg " << bw_sum / n / 1e6 << " MB/s; packet drop "
             << out["table2"]["packet_drop_percent"].get<double>() << " %\n";
+  if (connected && connected->messages > 0) {
+    const double avg = connected->sum_s / static_cast<double>(connected->messages);
+    out["reliable_delay_once_reachable"] = {{"messages", connected->messages},
+                                            {"published_while_unreachable", connected->waited},
+                                            {"avg_s", avg}, {"max_s", connected->max_s}};
+    std::cout << std::setprecision(3) << "reliable delay counted from when a path existed: avg " << avg
+              << " s, max " << connected->max_s << " s over " << connected->messages << " messages ("
+              << connected->waited << " published while origin and destination could not reach each other)\n";
+  }
   std::cout << "reliable: " << published << " sent, " << delivered << " delivered, " << duplicated
             << " duplicated, " << out_of_order << " out of order, " << missing << " missing -> "
             << (exact ? "exactly once, in order" : "NOT exactly once in order") << "\n";

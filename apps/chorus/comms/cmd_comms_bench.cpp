@@ -15,6 +15,7 @@
 #include <iostream>
 #include <thread>
 
+#include "chorus/common/log.h"
 #include "chorus/comms/net_util.h"
 #include "command.h"
 #include "comms/bench_common.h"
@@ -134,7 +135,9 @@ std::function<int()> Setup(CLI::App& sub) {
     }
     const int64_t start_ns = SteadyClock().NowNs() + SecondsToNs(1.5);
     auto args_for = [&](int i) {
-      std::vector<std::string> v = {"chorus", "comms-node", "--roster", (dir / "roster.yaml").string(),
+      const auto level = spdlog::level::to_string_view(chorus::Log().level());
+      std::vector<std::string> v = {"chorus", "--log-level", std::string(level.data(), level.size()),
+                                    "comms-node", "--roster", (dir / "roster.yaml").string(),
                                     "--id", std::to_string(i), "--start-ns", std::to_string(start_ns),
                                     "--state", (dir / ("robot" + std::to_string(i) + ".state")).string(),
                                     "--recv-log", (dir / ("robot" + std::to_string(i) + ".recv")).string(),
@@ -245,8 +248,14 @@ std::function<int()> Setup(CLI::App& sub) {
     std::vector<bool> restarted;
     for (const Child& c : children) restarted.push_back(c.restarted);
     const auto counts = capture.counts();
+    std::vector<comms_bench::KillWindow> kills;
+    for (const Restart& r : restarts) kills.push_back({r.robot, r.at_s, r.down_s});
+    const double horizon_s = a->net.workload.duration_s + drain_s * a->net.time_scale + 10.0;
+    auto connected = comms_bench::ComputeConnectedDelay(a->net, a->robots, kills, dir.string(), horizon_s);
+    if (!connected.ok()) return Fail(cmd, connected.status().ToString());
     return comms_bench::PrintBenchReport(results, a->net, restarted, drained, drain_s, capturing ? &counts : nullptr,
-                            a->capture && !capturing ? capture_error : "", a->json, dir.string());
+                                         a->capture && !capturing ? capture_error : "", &*connected, a->json,
+                                         dir.string());
   };
 }
 

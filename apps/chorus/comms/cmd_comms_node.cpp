@@ -11,6 +11,7 @@
 #include <fstream>
 #include <iostream>
 #include <random>
+#include <sstream>
 
 #include "chorus/comms/stats.h"
 #include "command.h"
@@ -42,7 +43,8 @@ std::function<int()> Setup(CLI::App& sub) {
   sub.add_option("--start-ns", a->start_ns, "CLOCK_MONOTONIC ns of mission time 0 (default: now)");
   sub.add_option("--state", a->state, "transport state file (survives restarts)");
   sub.add_option("--result", a->result, "write the result JSON here on stop");
-  sub.add_option("--recv-log", a->recv_log, "append received message numbers here (survives restarts)");
+  sub.add_option("--recv-log", a->recv_log,
+                 "append 'origin tag index received_s sent_s hops' per reliable delivery (survives restarts)");
   sub.add_option("--stats-jsonl", a->stats_jsonl, "per-link statistics time series (1 Hz)");
   comms_bench::AddNetFlags(sub, &a->net);
   return [a]() -> int {
@@ -84,10 +86,20 @@ std::function<int()> Setup(CLI::App& sub) {
     std::map<std::pair<uint32_t, uint32_t>, StreamCheck> checks;  // (origin, tag)
     uint64_t corrupt = 0, state_went_back = 0;
     if (!a->recv_log.empty()) {
+      // One line per reliable delivery: origin tag index received_s sent_s hops (mission time).
       std::ifstream in(a->recv_log);
-      uint32_t o_, tag;
-      uint64_t idx;
-      while (in >> o_ >> tag >> idx) {
+      std::string line;
+      int n = 0;
+      while (std::getline(in, line)) {
+        ++n;
+        std::istringstream ls(line);
+        uint32_t o_, tag;
+        uint64_t idx;
+        if (!(ls >> o_ >> tag >> idx)) {
+          // A torn last line (killed while writing) is dropped; anything else is an error.
+          if (in.peek() == std::char_traits<char>::eof()) break;
+          return Fail(cmd, a->recv_log + ":" + std::to_string(n) + ": expected 'origin tag index ...'");
+        }
         StreamCheck& c = checks[{o_, tag}];
         if (idx <= c.last) ++c.duplicates;
         else if (idx != c.last + 1) ++c.out_of_order;
@@ -123,7 +135,8 @@ std::function<int()> Setup(CLI::App& sub) {
       c.last = std::max(c.last, idx);
       ++c.count;
       if (log) {
-        std::fprintf(log, "%u %u %llu\n", origin, tag, static_cast<unsigned long long>(idx));
+        std::fprintf(log, "%u %u %llu %.3f %.3f %u\n", origin, tag, static_cast<unsigned long long>(idx),
+                     NsToSeconds(m.received_time_ns), NsToSeconds(m.sent_time_ns), m.hops);
         std::fflush(log);
       }
     };
