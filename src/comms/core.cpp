@@ -41,6 +41,7 @@ Result<std::unique_ptr<TransportCore>> TransportCore::Create(const TransportOpti
                  loaded.torn_tail_bytes);
   }
   core->incarnation_ = std::max(now_us, loaded.last_incarnation + 1);
+  core->resumed_ = loaded.last_incarnation != 0;
   core->stream_epoch_ = loaded.stream_epoch != 0 ? loaded.stream_epoch : core->incarnation_;
   if (core->store_) {
     wire::StateRecord meta;

@@ -35,6 +35,8 @@ class TransportCore final : public Transport {
 
   RobotId self() const override { return options_.self; }
   uint64_t incarnation() const override { return incarnation_; }
+  // The state file named an earlier process of this robot (this process is a restart).
+  bool resumed() const { return resumed_; }
   Status RegisterTopic(const std::string& name, const TopicOptions& options) override;
   Status Subscribe(const std::string& topic, MessageCallback callback) override;
   Result<PublishReceipt> Publish(const std::string& topic, RobotId destination,
@@ -228,6 +230,7 @@ class TransportCore final : public Transport {
   TransportOptions options_;
   const Clock* clock_;
   uint64_t incarnation_ = 0;
+  bool resumed_ = false;
   uint64_t stream_epoch_ = 0;
   std::unique_ptr<LinkDriver> driver_;
   std::unique_ptr<FrameGate> gate_;

@@ -5,7 +5,13 @@
 // reliable streams end to end. ENet's packet throttle (which drops unreliable packets when
 // RTTs vary) is pinned open, and ENet's own timeouts are pushed out of the way: link liveness
 // is the core's heartbeat timeout, which resets the ENet peer; a connection attempt that does
-// not complete within link_timeout_s is abandoned and dialled again.
+// not complete within link_timeout_s is abandoned and dialled again (on the accepting side too).
+// ENet's handshake (connect, verify, ack) is made of reliable commands whose retransmission
+// timeout ENet doubles without bound; at 45 % loss a half-open handshake could then wait tens of
+// seconds, so every retry interval is capped at 1 s. Who dials: the lower robot id; the higher one
+// only after a grace period without any connection and while no attempt of the lower one is
+// completing (two crossed connections would each be dropped by one side), or at once after a
+// restart of its own process (the lower one then holds a stale connection, replaced by ours).
 //
 // Fault injection happens on raw UDP datagrams, below ENet: the host's `intercept` callback
 // receives every datagram first; the shaper
@@ -76,7 +82,11 @@ void TamePeer(ENetPeer* p) {
 
 class EnetDriver final : public internal::LinkDriver {
  public:
-  EnetDriver(const TransportOptions& o, const Clock* clock) : options_(o), clock_(clock) {}
+  // `resumed`: this process restarts a robot (its state file named an earlier process). Any
+  // connection a lower id still holds to this robot is then stale, so the grace period before
+  // dialling lower ids is skipped.
+  EnetDriver(const TransportOptions& o, const Clock* clock, bool resumed)
+      : options_(o), clock_(clock), resumed_(resumed) {}
   ~EnetDriver() override { Shutdown(); }
 
   Status Start() {
@@ -134,7 +144,9 @@ class EnetDriver final : public internal::LinkDriver {
       DropPeer(s);
     } else {
       s.next_dial_ns = t_ns;
-      s.down_since_ns = t_ns;
+      // A restarted process skips the grace on its first connection to each robot.
+      s.down_since_ns = resumed_ && !s.ever_allowed ? t_ns - SecondsToNs(GraceSeconds()) - 1 : t_ns;
+      s.ever_allowed = true;
       s.backoff_s = options_.backoff_min_s;
     }
   }
@@ -259,6 +271,7 @@ class EnetDriver final : public internal::LinkDriver {
     ENetAddress address{};
     ENetPeer* peer = nullptr;
     bool allowed = false;
+    bool ever_allowed = false;
     int64_t next_dial_ns = 0;
     int64_t dial_ns = 0;  // when our pending connection attempt started
     int64_t down_since_ns = 0;
@@ -390,8 +403,10 @@ class EnetDriver final : public internal::LinkDriver {
     s.down_since_ns = clock_->NowNs();
   }
 
+  double GraceSeconds() const { return std::max(2.0, 2 * options_.backoff_max_s); }
+
   void Dial(int64_t t_ns) {
-    const double grace_s = std::max(2.0, 2 * options_.backoff_max_s);
+    const double grace_s = GraceSeconds();
     for (auto& [id, s] : slots_) {
       // ENet no longer gives up on a connection attempt by itself: we do.
       if (s.peer && s.peer->state != ENET_PEER_STATE_CONNECTED &&
@@ -484,6 +499,7 @@ class EnetDriver final : public internal::LinkDriver {
 
   TransportOptions options_;
   const Clock* clock_;
+  bool resumed_ = false;
   ENetHost* host_ = nullptr;
   ENetSocket wake_ = ENET_SOCKET_NULL;
   ENetAddress wake_address_{}, host_address_{}, host_wake_target_{};
@@ -508,7 +524,7 @@ class EnetDriver final : public internal::LinkDriver {
 Result<std::unique_ptr<Transport>> CreateEnetTransport(const TransportOptions& options,
                                                        const Clock* clock) {
   CHORUS_ASSIGN_OR_RETURN(auto core, internal::TransportCore::Create(options, clock));
-  auto driver = std::make_unique<EnetDriver>(options, clock);
+  auto driver = std::make_unique<EnetDriver>(options, clock, core->resumed());
   CHORUS_RETURN_IF_ERROR(driver->Start());
   core->SetDriver(std::move(driver));
   return std::unique_ptr<Transport>(std::move(core));

@@ -79,9 +79,9 @@ struct KillWindow {
   double at_s = 0, down_s = 0;
 };
 
-// Reliable deliveries' delay counted from when origin and destination could first reach each
-// other at or after publishing (scenario links, relays, killed robots; 0.1 s resolution), from
-// the robots' receive logs in `workdir` (bench_delay.cpp).
+// Reliable deliveries' delay counted from max(publish, start of the connected period of origin
+// and destination in which it was delivered) (scenario links, relays, killed robots; 0.1 s
+// resolution), from the robots' receive logs in `workdir` (bench_delay.cpp).
 struct ConnectedDelay {
   uint64_t messages = 0;
   uint64_t waited = 0;  // published while origin and destination could not reach each other

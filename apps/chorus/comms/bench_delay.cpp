@@ -1,7 +1,7 @@
-// Delays of `chorus comms-bench` counted from when a message could first travel: for every
-// reliable delivery in the robots' receive logs, the time from max(published, the first moment
-// at or after it when origin and destination were in one connected component of the scenario's
-// links, neither killed) to its delivery. The plain delay includes the waits the scenario
+// Delays of `chorus comms-bench` counted from when a message could travel: for every reliable
+// delivery in the robots' receive logs, the time from max(published, the start of the period
+// during which origin and destination were in one connected component of the scenario's links,
+// neither killed, that ends with the delivery) to its delivery. The plain delay includes the waits the scenario
 // imposes (a 90 s Random disconnection holds messages for up to 90 s by design); this one
 // shows what the transport adds once a path exists.
 #include <algorithm>
@@ -59,11 +59,11 @@ Result<ConnectedDelay> ComputeConnectedDelay(const NetFlags& net, int robots,
         reach[k][a * n + b] = a != b && !dead[a] && !dead[b] &&
                               find(static_cast<int>(a)) == find(static_cast<int>(b));
   }
-  // next_up[t][pair]: first step >= t at which the pair is reachable (steps if never).
-  std::vector<std::vector<uint32_t>> next_up(steps + 1, std::vector<uint32_t>(n * n, static_cast<uint32_t>(steps)));
-  for (size_t k = steps; k-- > 0;)
+  // last_down[t][pair]: last step <= t at which the pair was not reachable (-1 if none).
+  std::vector<std::vector<int32_t>> last_down(steps, std::vector<int32_t>(n * n, -1));
+  for (size_t k = 0; k < steps; ++k)
     for (size_t p = 0; p < n * n; ++p)
-      next_up[k][p] = reach[k][p] ? static_cast<uint32_t>(k) : next_up[k + 1][p];
+      last_down[k][p] = !reach[k][p] ? static_cast<int32_t>(k) : (k > 0 ? last_down[k - 1][p] : -1);
 
   ConnectedDelay out;
   for (int d = 0; d < robots; ++d) {
@@ -82,10 +82,11 @@ Result<ConnectedDelay> ComputeConnectedDelay(const NetFlags& net, int robots,
         return ParseError("connected delay: " + path + ":" + std::to_string(ln) +
                           ": expected 'origin tag index received_s sent_s hops'");
       const size_t pair = origin * n + static_cast<size_t>(d);
-      const size_t k = std::min(steps - 1, static_cast<size_t>(std::max(0.0, tx_s) / kStepS));
-      const uint32_t up = next_up[k][pair];
-      const double from = up >= steps ? tx_s : std::max(tx_s, static_cast<double>(up) * kStepS);
-      if (up != k) ++out.waited;
+      const size_t kt = std::min(steps - 1, static_cast<size_t>(std::max(0.0, tx_s) / kStepS));
+      const size_t kr = std::min(steps - 1, static_cast<size_t>(std::max(0.0, rx_s) / kStepS));
+      if (!reach[kt][pair]) ++out.waited;
+      // The connected period in which the message was delivered began after last_down.
+      const double from = std::max(tx_s, static_cast<double>(last_down[kr][pair] + 1) * kStepS);
       const double delay = std::max(0.0, rx_s - from);
       ++out.messages;
       out.sum_s += delay;

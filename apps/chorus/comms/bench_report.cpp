@@ -179,7 +179,7 @@ int PrintBenchReport(const std::vector<nlohmann::json>& results, const NetFlags&
     out["reliable_delay_once_reachable"] = {{"messages", connected->messages},
                                             {"published_while_unreachable", connected->waited},
                                             {"avg_s", avg}, {"max_s", connected->max_s}};
-    std::cout << std::setprecision(3) << "reliable delay counted from when a path existed: avg " << avg
+    std::cout << std::setprecision(3) << "reliable delay counted from when the path that delivered it came up: avg " << avg
               << " s, max " << connected->max_s << " s over " << connected->messages << " messages ("
               << connected->waited << " published while origin and destination could not reach each other)\n";
   }

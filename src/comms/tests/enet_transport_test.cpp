@@ -141,6 +141,10 @@ TEST(EnetTransport, WrongKeyProcessGetsZeroMessagesAccepted) {
     team.RunFor(0.05);
   }
   const StatsSnapshot bad = team.robots[2]->Stats();
+  RecordProperty("wrong_key_messages_accepted", std::to_string(bad.messages_accepted));
+  RecordProperty("wrong_key_bad_mac_drops", std::to_string(bad.drops.bad_mac));
+  RecordProperty("team_robot0_bad_mac_drops", std::to_string(team.robots[0]->Stats().drops.bad_mac));
+  RecordProperty("team_robot0_messages_accepted", std::to_string(team.robots[0]->Stats().messages_accepted));
   EXPECT_EQ(bad.messages_accepted, 0u);
   EXPECT_GT(bad.drops.bad_mac, 0u);
   EXPECT_TRUE(team.robots[2]->Neighbors().empty());

@@ -21,7 +21,7 @@ TEST(CommsBench, FourProcessesExactlyOnceInOrderAcrossDisconnectionAndRestart) {
   const std::string cmd = chorus.string() +
                           " comms-bench --robots 4 --loss 0.2 --delay-max 1 --stall-rate 3 --duration 6"
                           " --scenario random --random-count 1 --random-duration 2 --restart 2:2:0.5"
-                          " --keyframe-hz 0.5 --capture --drain-timeout 60 --seed 3 --workdir " +
+                          " --keyframe-hz 0.5 --capture --drain-timeout 15 --seed 3 --workdir " +
                           (dir / "work").string() + " --json " + json + " > " + (dir / "out.txt").string();
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   std::ifstream in(json);
