@@ -1,7 +1,20 @@
 // The ENet/UDP driver: one ENet host per robot process.
 //
-// Fault injection happens on raw UDP datagrams, below ENet, so ENet's reliability sees the loss
-// and retransmits: the host's `intercept` callback receives every datagram first; the shaper
+// Every frame is one ENet *unsequenced, unreliable* packet (a chunk fits one datagram; larger
+// unreliable messages use unreliable fragments): ENet manages connections, the core recovers
+// reliable streams end to end. ENet's packet throttle (which drops unreliable packets when
+// RTTs vary) is pinned open, and ENet's own timeouts are pushed out of the way: link liveness
+// is the core's heartbeat timeout, which resets the ENet peer; a connection attempt that does
+// not complete within link_timeout_s is abandoned and dialled again (on the accepting side too).
+// ENet's handshake (connect, verify, ack) is made of reliable commands whose retransmission
+// timeout ENet doubles without bound; at 45 % loss a half-open handshake could then wait tens of
+// seconds, so every retry interval is capped at 1 s. Who dials: the lower robot id; the higher one
+// only after a grace period without any connection and while no attempt of the lower one is
+// completing (two crossed connections would each be dropped by one side), or at once after a
+// restart of its own process (the lower one then holds a stale connection, replaced by ours).
+//
+// Fault injection happens on raw UDP datagrams, below ENet: the host's `intercept` callback
+// receives every datagram first; the shaper
 // drops it, passes it, or holds it. A held datagram is handed back to ENet later by sending a
 // tiny "wake" datagram from a private socket to the host: the intercept recognises it and swaps
 // in the due datagram (buffer and original source address) before ENet parses it.
@@ -25,7 +38,6 @@
 
 namespace chorus::comms {
 
-using internal::Channel;
 using internal::DriverEvent;
 using internal::DriverLinkCounters;
 
@@ -36,9 +48,45 @@ thread_local EnetDriver* tls_driver = nullptr;
 
 uint64_t AddressKey(const ENetAddress& a) { return (uint64_t{a.host} << 16) | a.port; }
 
+constexpr enet_uint32 kMaxEnetRetryMs = 1000;
+constexpr enet_uint32 kEnetTimeOverflow = 86400000;  // ENet's wrapping millisecond clock
+
+bool Pending(const ENetPeer& p) {
+  return p.state == ENET_PEER_STATE_CONNECTING || p.state == ENET_PEER_STATE_ACKNOWLEDGING_CONNECT ||
+         p.state == ENET_PEER_STATE_CONNECTION_PENDING || p.state == ENET_PEER_STATE_CONNECTION_SUCCEEDED;
+}
+
+// ENet must neither drop our unreliable packets (its throttle) nor time a link out (its
+// reliable pings would, at 45 % loss); see the file comment.
+void TamePeer(ENetPeer* p) {
+  // Limit 2^16 (times the first RTO must fit 32 bits); 86e6 ms is just under ENet's time wrap.
+  enet_peer_timeout(p, 1u << 16, 86000000, 86000000);
+  // ENet's reliable commands left are its own control traffic (connect, verify, pings,
+  // disconnect). It doubles their retransmission timeout on every loss without bound, so at
+  // 45 % loss a handshake could wait tens of seconds for its next try: retry at least every
+  // kMaxEnetRetryMs instead.
+  // ENet only looks at its sent commands again at peer->nextTimeout, so that moves too.
+  for (ENetListIterator it = enet_list_begin(&p->sentReliableCommands);
+       it != enet_list_end(&p->sentReliableCommands); it = enet_list_next(it)) {
+    auto* c = reinterpret_cast<ENetOutgoingCommand*>(it);
+    c->roundTripTimeout = std::min<enet_uint32>(c->roundTripTimeout, kMaxEnetRetryMs);
+    const enet_uint32 due = c->sentTime + c->roundTripTimeout;
+    if (due - p->nextTimeout >= kEnetTimeOverflow) p->nextTimeout = due;  // due earlier (wrapping)
+  }
+  // The throttle settings travel in the connect handshake and the dialling side checks that
+  // the remote echoes them: change them only once the connection is established.
+  if (p->state != ENET_PEER_STATE_CONNECTED) return;
+  p->packetThrottleDeceleration = 0;
+  p->packetThrottle = ENET_PEER_PACKET_THROTTLE_SCALE;
+}
+
 class EnetDriver final : public internal::LinkDriver {
  public:
-  EnetDriver(const TransportOptions& o, const Clock* clock) : options_(o), clock_(clock) {}
+  // `resumed`: this process restarts a robot (its state file named an earlier process). Any
+  // connection a lower id still holds to this robot is then stale, so the grace period before
+  // dialling lower ids is skipped.
+  EnetDriver(const TransportOptions& o, const Clock* clock, bool resumed)
+      : options_(o), clock_(clock), resumed_(resumed) {}
   ~EnetDriver() override { Shutdown(); }
 
   Status Start() {
@@ -52,7 +100,7 @@ class EnetDriver final : public internal::LinkDriver {
                              me->address + "'");
     bind.port = me->port;
     const size_t peers = 2 * options_.roster.robots.size() + 8;
-    host_ = enet_host_create(&bind, peers, 2, 0, 0);
+    host_ = enet_host_create(&bind, peers, 1, 0, 0);
     if (!host_)
       return IoError("cannot bind UDP " + me->address + ":" + std::to_string(me->port) +
                      " for robot " + std::to_string(me->id.value()));
@@ -96,7 +144,9 @@ class EnetDriver final : public internal::LinkDriver {
       DropPeer(s);
     } else {
       s.next_dial_ns = t_ns;
-      s.down_since_ns = t_ns;
+      // A restarted process skips the grace on its first connection to each robot.
+      s.down_since_ns = resumed_ && !s.ever_allowed ? t_ns - SecondsToNs(GraceSeconds()) - 1 : t_ns;
+      s.ever_allowed = true;
       s.backoff_s = options_.backoff_min_s;
     }
   }
@@ -106,28 +156,26 @@ class EnetDriver final : public internal::LinkDriver {
     DropPeer(it->second);
     it->second.next_dial_ns = clock_->NowNs();
   }
-  bool Send(RobotId peer, Channel ch, std::vector<uint8_t> frame) override {
+  bool Send(RobotId peer, std::vector<uint8_t> frame) override {
     auto it = slots_.find(peer);
     if (it == slots_.end() || !it->second.peer || it->second.peer->state != ENET_PEER_STATE_CONNECTED)
       return false;
     Slot& s = it->second;
-    const enet_uint32 flags = ch == Channel::kReliable
-                                  ? ENET_PACKET_FLAG_RELIABLE
-                                  : (ENET_PACKET_FLAG_UNSEQUENCED | ENET_PACKET_FLAG_UNRELIABLE_FRAGMENT);
-    ENetPacket* p = enet_packet_create(frame.data(), frame.size(), flags);
+    ENetPacket* p = enet_packet_create(frame.data(), frame.size(),
+                                       ENET_PACKET_FLAG_UNSEQUENCED | ENET_PACKET_FLAG_UNRELIABLE_FRAGMENT);
     if (!p) return false;
-    p->userData = &s.in_flight;
+    p->userData = &s.queued;
     p->freeCallback = &EnetDriver::OnPacketFree;
-    s.in_flight += frame.size();
-    if (enet_peer_send(s.peer, static_cast<enet_uint8>(ch), p) != 0) {
+    s.queued += frame.size();
+    if (enet_peer_send(s.peer, 0, p) != 0) {
       enet_packet_destroy(p);
       return false;
     }
     return true;
   }
-  uint64_t InFlightBytes(RobotId peer) const override {
+  uint64_t QueuedBytes(RobotId peer) const override {
     auto it = slots_.find(peer);
-    return it == slots_.end() ? 0 : it->second.in_flight;
+    return it == slots_.end() ? 0 : it->second.queued;
   }
   void Wait(int64_t max_wait_ns) override {
     if (!host_) return;
@@ -150,6 +198,7 @@ class EnetDriver final : public internal::LinkDriver {
       ENetBuffer b{wake_magic_, sizeof(wake_magic_)};
       enet_socket_send(wake_, &host_wake_target_, &b, 1);
     }
+    TameAndSweep(t_ns);
     ENetEvent ev;
     for (int guard = 0; guard < 4096; ++guard) {
       const int r = enet_host_service(host_, &ev, 0);
@@ -178,11 +227,8 @@ class EnetDriver final : public internal::LinkDriver {
     c.bytes_received = s.bytes_received;
     c.datagrams_received = s.datagrams_received;
     c.injected = s.shaper->counters();
-    c.in_flight_bytes = s.in_flight;
-    if (s.peer && s.peer->state == ENET_PEER_STATE_CONNECTED) {
-      c.rtt_ms = s.peer->roundTripTime;
-      c.packet_loss = static_cast<double>(s.peer->packetLoss) / static_cast<double>(ENET_PEER_PACKET_LOSS_SCALE);
-    }
+    c.queued_bytes = s.queued;
+    if (s.peer && s.peer->state == ENET_PEER_STATE_CONNECTED) c.rtt_ms = s.peer->roundTripTime;
     return c;
   }
   void HostCounters(StatsSnapshot* s) const override {
@@ -225,10 +271,12 @@ class EnetDriver final : public internal::LinkDriver {
     ENetAddress address{};
     ENetPeer* peer = nullptr;
     bool allowed = false;
+    bool ever_allowed = false;
     int64_t next_dial_ns = 0;
+    int64_t dial_ns = 0;  // when our pending connection attempt started
     int64_t down_since_ns = 0;
     double backoff_s = 0.2;
-    uint64_t in_flight = 0;
+    uint64_t queued = 0;  // bytes handed to ENet, not yet written to the socket
     uint64_t bytes_sent = 0, datagrams_sent = 0, bytes_received = 0, datagrams_received = 0;
     uint64_t scenario_dropped = 0;
     std::unique_ptr<LinkShaper> shaper;
@@ -312,6 +360,40 @@ class EnetDriver final : public internal::LinkDriver {
     return pass_now ? 0 : 1;
   }
 
+  // Tames every ENet peer (ours and incoming ones not attached yet) and resets incoming
+  // connection attempts that did not complete within link_timeout_s (ENet, with its timeouts
+  // pushed out, would keep them and their slots forever).
+  void TameAndSweep(int64_t t_ns) {
+    for (size_t i = 0; i < host_->peerCount; ++i) {
+      ENetPeer* p = &host_->peers[i];
+      if (p->state == ENET_PEER_STATE_DISCONNECTED) {
+        stray_since_.erase(p);
+        continue;
+      }
+      TamePeer(p);
+      if (p->data != nullptr) {
+        stray_since_.erase(p);
+        continue;
+      }
+      auto [it, fresh] = stray_since_.try_emplace(p, t_ns);
+      if (!fresh && t_ns - it->second > SecondsToNs(options_.link_timeout_s)) {
+        Log().debug("comms: robot {}: reset a stale incoming attempt from port {}", options_.self.value(),
+                    p->address.port);
+        enet_peer_reset(p);
+        stray_since_.erase(it);
+      }
+    }
+  }
+  // An incoming connection attempt from `address` is under way (not yet a CONNECT event).
+  bool IncomingPending(const ENetAddress& address) const {
+    for (size_t i = 0; i < host_->peerCount; ++i) {
+      const ENetPeer& p = host_->peers[i];
+      if (p.data == nullptr && Pending(p) && p.address.host == address.host && p.address.port == address.port)
+        return true;
+    }
+    return false;
+  }
+
   void DropPeer(Slot& s) {
     if (!s.peer) return;
     by_connect_id_.erase(s.peer->connectID);
@@ -321,16 +403,30 @@ class EnetDriver final : public internal::LinkDriver {
     s.down_since_ns = clock_->NowNs();
   }
 
+  double GraceSeconds() const { return std::max(2.0, 2 * options_.backoff_max_s); }
+
   void Dial(int64_t t_ns) {
-    const double grace_s = std::max(2.0, 2 * options_.backoff_max_s);
+    const double grace_s = GraceSeconds();
     for (auto& [id, s] : slots_) {
+      // ENet no longer gives up on a connection attempt by itself: we do.
+      if (s.peer && s.peer->state != ENET_PEER_STATE_CONNECTED &&
+          t_ns - s.dial_ns > SecondsToNs(options_.link_timeout_s)) {
+        DropPeer(s);
+        s.down_since_ns = s.dial_ns;  // keep the grace period running from the first attempt
+      }
       if (!s.allowed || s.peer || t_ns < s.next_dial_ns) continue;
       // The lower id dials; the higher one only after a grace period without any connection
       // (the lower one may hold a stale connection to our previous process).
-      if (options_.self > id && t_ns - s.down_since_ns < SecondsToNs(grace_s)) continue;
-      ENetPeer* p = enet_host_connect(host_, &s.address, 2, options_.self.value());
+      // Nor while the lower one's connection attempt is still completing here (two crossed
+      // connections would each be dropped by one side).
+      if (options_.self > id && (t_ns - s.down_since_ns < SecondsToNs(grace_s) || IncomingPending(s.address)))
+        continue;
+      ENetPeer* p = enet_host_connect(host_, &s.address, 1, options_.self.value());
+      Log().debug("comms: robot {}: dial robot {} (peer {})", options_.self.value(), id.value(),
+                  static_cast<const void*>(p));
       if (!p) continue;
       Attach(s, p);
+      s.dial_ns = t_ns;
       s.next_dial_ns = t_ns + SecondsToNs(s.backoff_s);
       s.backoff_s = std::min(options_.backoff_max_s, 2 * s.backoff_s);
     }
@@ -340,10 +436,14 @@ class EnetDriver final : public internal::LinkDriver {
     s.peer = p;
     p->data = &s;
     by_connect_id_[p->connectID] = s.robot;
-    enet_peer_timeout(p, 32, 15000, 30000);
+    TamePeer(p);
   }
 
   void HandleEvent(ENetEvent& ev, int64_t t_ns) {
+    if (ev.type == ENET_EVENT_TYPE_CONNECT || ev.type == ENET_EVENT_TYPE_DISCONNECT)
+      Log().debug("comms: robot {}: ENet {} port {} (peer {}, outgoing {})", options_.self.value(),
+                  ev.type == ENET_EVENT_TYPE_CONNECT ? "connect" : "disconnect", ev.peer->address.port,
+                  static_cast<const void*>(ev.peer), ev.peer->data != nullptr);
     switch (ev.type) {
       case ENET_EVENT_TYPE_CONNECT: {
         auto who = by_address_.find(AddressKey(ev.peer->address));
@@ -361,12 +461,13 @@ class EnetDriver final : public internal::LinkDriver {
           // connection is stale).
           const bool was_connected = s.peer->state == ENET_PEER_STATE_CONNECTED;
           DropPeer(s);
-          if (was_connected) events_->push_back({DriverEvent::Kind::kDisconnected, s.robot, Channel::kReliable, {}});
+          if (was_connected) events_->push_back({DriverEvent::Kind::kDisconnected, s.robot, {}});
         }
         if (s.peer != ev.peer) Attach(s, ev.peer);
         by_connect_id_[ev.peer->connectID] = s.robot;
+        TamePeer(ev.peer);  // the handshake carried the remote's throttle settings
         s.backoff_s = options_.backoff_min_s;
-        events_->push_back({DriverEvent::Kind::kConnected, s.robot, Channel::kReliable, {}});
+        events_->push_back({DriverEvent::Kind::kConnected, s.robot, {}});
         return;
       }
       case ENET_EVENT_TYPE_DISCONNECT: {
@@ -376,16 +477,15 @@ class EnetDriver final : public internal::LinkDriver {
         s->peer = nullptr;
         s->down_since_ns = t_ns;
         s->next_dial_ns = std::max(s->next_dial_ns, t_ns + SecondsToNs(s->backoff_s));
-        events_->push_back({DriverEvent::Kind::kDisconnected, s->robot, Channel::kReliable, {}});
+        events_->push_back({DriverEvent::Kind::kDisconnected, s->robot, {}});
         return;
       }
       case ENET_EVENT_TYPE_RECEIVE: {
         auto* s = static_cast<Slot*>(ev.peer->data);
-        if (s && s->peer == ev.peer && ev.channelID < 2) {
+        if (s && s->peer == ev.peer && ev.channelID == 0) {
           DriverEvent e;
           e.kind = DriverEvent::Kind::kFrame;
           e.peer = s->robot;
-          e.channel = static_cast<Channel>(ev.channelID);
           e.bytes.assign(ev.packet->data, ev.packet->data + ev.packet->dataLength);
           events_->push_back(std::move(e));
         }
@@ -399,6 +499,7 @@ class EnetDriver final : public internal::LinkDriver {
 
   TransportOptions options_;
   const Clock* clock_;
+  bool resumed_ = false;
   ENetHost* host_ = nullptr;
   ENetSocket wake_ = ENET_SOCKET_NULL;
   ENetAddress wake_address_{}, host_address_{}, host_wake_target_{};
@@ -406,6 +507,7 @@ class EnetDriver final : public internal::LinkDriver {
   std::map<RobotId, Slot> slots_;
   std::map<uint64_t, RobotId> by_address_;
   std::map<enet_uint32, RobotId> by_connect_id_;
+  std::map<const ENetPeer*, int64_t> stray_since_;  // unattached peers: when first seen
   std::vector<Held> held_;  // min-heap on release time
   Held current_{};
   std::vector<int64_t> releases_;
@@ -422,7 +524,7 @@ class EnetDriver final : public internal::LinkDriver {
 Result<std::unique_ptr<Transport>> CreateEnetTransport(const TransportOptions& options,
                                                        const Clock* clock) {
   CHORUS_ASSIGN_OR_RETURN(auto core, internal::TransportCore::Create(options, clock));
-  auto driver = std::make_unique<EnetDriver>(options, clock);
+  auto driver = std::make_unique<EnetDriver>(options, clock, core->resumed());
   CHORUS_RETURN_IF_ERROR(driver->Start());
   core->SetDriver(std::move(driver));
   return std::unique_ptr<Transport>(std::move(core));

@@ -5,13 +5,13 @@
 // Control (stdin, one word per line): "stop" ends the run. Status (stdout): "drained" when every
 // reliable message it published has been acknowledged after the publishing time, "busy" when
 // that changes again.
-#include <chrono>
 #include <fcntl.h>
 #include <unistd.h>
 
 #include <fstream>
 #include <iostream>
 #include <random>
+#include <sstream>
 
 #include "chorus/comms/stats.h"
 #include "command.h"
@@ -27,6 +27,7 @@ constexpr uint32_t kPoseTag = 1, kKeyframeTag = 2, kStateTag = 3;
 
 struct StreamCheck {
   uint64_t last = 0, count = 0, duplicates = 0, out_of_order = 0;
+  uint64_t epoch = 0;  // unreliable: the origin process whose indices `last` counts
 };
 
 std::function<int()> Setup(CLI::App& sub) {
@@ -42,7 +43,8 @@ std::function<int()> Setup(CLI::App& sub) {
   sub.add_option("--start-ns", a->start_ns, "CLOCK_MONOTONIC ns of mission time 0 (default: now)");
   sub.add_option("--state", a->state, "transport state file (survives restarts)");
   sub.add_option("--result", a->result, "write the result JSON here on stop");
-  sub.add_option("--recv-log", a->recv_log, "append received message numbers here (survives restarts)");
+  sub.add_option("--recv-log", a->recv_log,
+                 "append 'origin tag index received_s sent_s hops' per reliable delivery (survives restarts)");
   sub.add_option("--stats-jsonl", a->stats_jsonl, "per-link statistics time series (1 Hz)");
   comms_bench::AddNetFlags(sub, &a->net);
   return [a]() -> int {
@@ -84,10 +86,20 @@ std::function<int()> Setup(CLI::App& sub) {
     std::map<std::pair<uint32_t, uint32_t>, StreamCheck> checks;  // (origin, tag)
     uint64_t corrupt = 0, state_went_back = 0;
     if (!a->recv_log.empty()) {
+      // One line per reliable delivery: origin tag index received_s sent_s hops (mission time).
       std::ifstream in(a->recv_log);
-      uint32_t o_, tag;
-      uint64_t idx;
-      while (in >> o_ >> tag >> idx) {
+      std::string line;
+      int n = 0;
+      while (std::getline(in, line)) {
+        ++n;
+        std::istringstream ls(line);
+        uint32_t o_, tag;
+        uint64_t idx;
+        if (!(ls >> o_ >> tag >> idx)) {
+          // A torn last line (killed while writing) is dropped; anything else is an error.
+          if (in.peek() == std::char_traits<char>::eof()) break;
+          return Fail(cmd, a->recv_log + ":" + std::to_string(n) + ": expected 'origin tag index ...'");
+        }
         StreamCheck& c = checks[{o_, tag}];
         if (idx <= c.last) ++c.duplicates;
         else if (idx != c.last + 1) ++c.out_of_order;
@@ -106,9 +118,16 @@ std::function<int()> Setup(CLI::App& sub) {
       }
       StreamCheck& c = checks[{origin, tag}];
       if (tag == kStateTag) {
-        if (idx <= c.last) ++state_went_back;
-        c.last = std::max(c.last, idx);
+        if (m.epoch > c.epoch) {  // the origin restarted: its indices start again
+          c.epoch = m.epoch;
+          c.last = 0;
+        }
         ++c.count;
+        if (m.epoch < c.epoch || idx <= c.last) {
+          ++state_went_back;
+          return;
+        }
+        c.last = idx;
         return;
       }
       if (idx <= c.last) ++c.duplicates;
@@ -116,7 +135,8 @@ std::function<int()> Setup(CLI::App& sub) {
       c.last = std::max(c.last, idx);
       ++c.count;
       if (log) {
-        std::fprintf(log, "%u %u %llu\n", origin, tag, static_cast<unsigned long long>(idx));
+        std::fprintf(log, "%u %u %llu %.3f %.3f %u\n", origin, tag, static_cast<unsigned long long>(idx),
+                     NsToSeconds(m.received_time_ns), NsToSeconds(m.sent_time_ns), m.hops);
         std::fflush(log);
       }
     };
@@ -139,6 +159,7 @@ std::function<int()> Setup(CLI::App& sub) {
     double next_stats = now0;
     size_t kf_rr = a->id;
     bool drained_reported = false;
+    uint64_t state_published = 0;
     std::string input;
     bool stop = false;
     while (!stop) {
@@ -160,12 +181,9 @@ std::function<int()> Setup(CLI::App& sub) {
           next_kf += 1.0 / w.keyframe_hz;
         }
         if (w.state_hz > 0 && now >= next_state) {
-          // The state's "time" is the wall clock (microseconds), monotone across a restart of
-          // this process, unlike a publish counter: a receiver checks that what it gets never
-          // goes back in time.
-          const uint64_t idx = uint64_t(std::chrono::duration_cast<std::chrono::microseconds>(
-                                            std::chrono::system_clock::now().time_since_epoch())
-                                            .count());
+          // Our own counter (this process): the transport counts per destination, and only
+          // reachable robots get unreliable messages.
+          const uint64_t idx = ++state_published;
           auto r = t.Publish("state", kAllRobots, comms_bench::MakePayload(a->id, 0, idx, kStateTag, w.state_bytes));
           if (!r.ok()) return Fail(cmd, r.status().ToString());
           next_state += 1.0 / w.state_hz;
@@ -198,7 +216,7 @@ std::function<int()> Setup(CLI::App& sub) {
         for (const char* topic : {"pose", "keyframe"})
           pub.push_back({{"destination", d.value()}, {"topic", topic}, {"count", t.Published(topic, d)}});
       j["published"] = pub;
-      j["state_published"] = t.Published("state", RobotId(0));
+      j["state_published"] = state_published;
       nlohmann::json rec = nlohmann::json::array();
       for (const auto& [k, c] : checks)
         rec.push_back({{"origin", k.first},
