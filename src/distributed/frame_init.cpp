@@ -1,30 +1,27 @@
 #include "frame_init.h"
 
-#include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 
+#include "chorus/solver/frame_candidate.h"
 #include "chorus/solver/pose_averaging.h"
-#include "linearize.h"
 
 namespace chorus::distributed {
 namespace {
 
-// T_world_local implied by measurement Z with noise eps (decoupled, in Z's frame).
-Pose3 Candidate(const Measurement& m, bool mine_is_from, const Pose3& T_world_other,
-                const Pose3& T_local_mine, const Vector6d& eps) {
-  const Pose3 Z = Retract(m.T_from_to, eps);
-  const Pose3 T_world_mine = mine_is_from ? T_world_other * Z.Inverse() : T_world_other * Z;
-  return T_world_mine * T_local_mine.Inverse();
+FrameDriftModel Drift(const FrameInitOptions& o) {
+  return {o.translation_floor_m, o.translation_drift, o.rotation_floor_rad,
+          o.rotation_drift_rad_per_m};
 }
 
 // Candidates j and k agree when T_k and T_j put the own pose of j at the same place and
 // orientation, within the odometry drift over the path between the poses of j and k.
 bool Consistent(const Pose3& T_k, const Pose3& T_j, const Pose3& pose_j, double ds,
                 const FrameInitOptions& o) {
-  const double sigma_r = o.rotation_floor_rad + o.rotation_drift_rad_per_m * ds;
-  const double sigma_t = o.translation_floor_m + o.translation_drift * ds + ds * sigma_r;
+  const FrameDriftModel drift = Drift(o);
+  const double sigma_r = drift.SigmaRotation(ds);
+  const double sigma_t = drift.SigmaTranslation(ds, ds);
   const Pose3 a = T_k * pose_j, b = T_j * pose_j;
   const double dt = (a.t - b.t).norm();
   const double dr = Eigen::AngleAxisd(a.q.inverse() * b.q).angle();
@@ -109,30 +106,12 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
     auto it = neighbor_poses.find(other);
     if (it == neighbor_poses.end() || !graph.HasPose(mine)) continue;
     const Pose3& T_local_mine = graph.pose(mine);
-    const Pose3 T0 = Candidate(m, mine_is_from, it->second, T_local_mine, Vector6d::Zero());
-    // Propagate the measurement's information: info_T = J^-T Omega J^-1, J = dT/d eps.
-    Matrix6d J;
-    const double h = 1e-6;
-    for (int k = 0; k < 6; ++k) {
-      Vector6d e = Vector6d::Zero();
-      e[k] = h;
-      const Vector6d plus = Between(T0, Candidate(m, mine_is_from, it->second, T_local_mine, e));
-      const Vector6d minus = Between(T0, Candidate(m, mine_is_from, it->second, T_local_mine, -e));
-      J.col(k) = (plus - minus) / (2.0 * h);
-    }
-    const Eigen::LDLT<Matrix6d> info_ldlt(m.information);
-    if (info_ldlt.info() != Eigen::Success) continue;
-    Matrix6d cov = J * info_ldlt.solve(Matrix6d::Identity()) * J.transpose();
+    const Pose3 T0 = FrameCandidate(m, mine_is_from, it->second, T_local_mine);
     const double s = path_length[mine];
-    const double sigma_r = options.rotation_floor_rad + options.rotation_drift_rad_per_m * s;
-    const double sigma_t = options.translation_floor_m + options.translation_drift * s +
-                           T_local_mine.t.norm() * sigma_r;
-    cov.topLeftCorner<3, 3>() += sigma_t * sigma_t * Eigen::Matrix3d::Identity();
-    cov.bottomRightCorner<3, 3>() += sigma_r * sigma_r * Eigen::Matrix3d::Identity();
-    const Eigen::LDLT<Matrix6d> cov_ldlt(0.5 * (cov + cov.transpose()));
-    if (cov_ldlt.info() != Eigen::Success) continue;
-    Matrix6d info = cov_ldlt.solve(Matrix6d::Identity());
-    info = 0.5 * (info + info.transpose());
+    Matrix6d info;
+    if (!FrameCandidateInformation(m, mine_is_from, it->second, T_local_mine, s, Drift(options), T0,
+                                   &info))
+      continue;
     candidates.push_back(T0);
     information.push_back(info);
     local_poses.push_back(T_local_mine);

@@ -10,6 +10,7 @@
 
 #include "chorus/common/log.h"
 #include "chorus/graph/chaining.h"
+#include "chorus/solver/frame_candidate.h"
 #include "chorus/solver/pose_averaging.h"
 
 namespace chorus::solver_internal {
@@ -45,50 +46,9 @@ Status OwnFrames(const PoseGraph& graph, std::map<GlobalPoseId, Pose3>* local,
   return Status::Ok();
 }
 
-// Decoupled increment (t + d_t, R Exp(d_w)).
-Pose3 Retract(const Pose3& T, const Vector6d& d) {
-  return Pose3(Eigen::Matrix3d(T.R() * SO3Exp(d.tail<3>())), Eigen::Vector3d(T.t + d.head<3>()));
-}
-
-// The frame transform T_world_local of the robot owning `mine` implied by loop closure m
-// between `mine` (local frame) and `other` (world frame), with the measurement perturbed by
-// eps (decoupled, in its own frame).
-Pose3 Candidate(const Measurement& m, bool mine_is_from, const Pose3& T_world_other,
-                const Pose3& T_local_mine, const Vector6d& eps) {
-  const Pose3 Z = Retract(m.T_from_to, eps);
-  const Pose3 T_world_mine = mine_is_from ? T_world_other * Z.Inverse() : T_world_other * Z;
-  return T_world_mine * T_local_mine.Inverse();
-}
-
-// Information of a candidate: the measurement's, propagated, plus the drift of both robots'
-// odometry up to the poses involved (RobustInitOptions).
-bool CandidateInformation(const Measurement& m, bool mine_is_from, const Pose3& T_world_other,
-                          const Pose3& T_local_mine, double s_mine, double s_other,
-                          const RobustInitOptions& o, const Pose3& T0, Matrix6d* info) {
-  Matrix6d J;
-  const double h = 1e-6;
-  for (int k = 0; k < 6; ++k) {
-    Vector6d e = Vector6d::Zero();
-    e[k] = h;
-    const Vector6d plus = Between(T0, Candidate(m, mine_is_from, T_world_other, T_local_mine, e));
-    const Vector6d minus =
-        Between(T0, Candidate(m, mine_is_from, T_world_other, T_local_mine, -e));
-    J.col(k) = (plus - minus) / (2.0 * h);
-  }
-  const Eigen::LDLT<Matrix6d> info_ldlt(m.information);
-  if (info_ldlt.info() != Eigen::Success) return false;
-  Matrix6d cov = J * info_ldlt.solve(Matrix6d::Identity()) * J.transpose();
-  const double s = s_mine + s_other;
-  const double sigma_r = o.rotation_floor_rad + o.rotation_drift_rad_per_m * s;
-  const double sigma_t = o.translation_floor_m + o.translation_drift * s +
-                         T_local_mine.t.norm() * sigma_r;
-  cov.topLeftCorner<3, 3>() += sigma_t * sigma_t * Eigen::Matrix3d::Identity();
-  cov.bottomRightCorner<3, 3>() += sigma_r * sigma_r * Eigen::Matrix3d::Identity();
-  const Eigen::LDLT<Matrix6d> cov_ldlt(0.5 * (cov + cov.transpose()));
-  if (cov_ldlt.info() != Eigen::Success) return false;
-  *info = cov_ldlt.solve(Matrix6d::Identity());
-  *info = 0.5 * (*info + info->transpose());
-  return info->allFinite();
+FrameDriftModel Drift(const RobustInitOptions& o) {
+  return {o.translation_floor_m, o.translation_drift, o.rotation_floor_rad,
+          o.rotation_drift_rad_per_m};
 }
 
 }  // namespace
@@ -148,11 +108,12 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
         if (aligned == T_world_local.end()) continue;
         const Pose3 T_world_other = aligned->second * local.at(other);
         const Pose3& T_local_mine = local.at(mine);
-        const Pose3 T0 = Candidate(m, mine_is_from, T_world_other, T_local_mine, Vector6d::Zero());
+        const Pose3 T0 = FrameCandidate(m, mine_is_from, T_world_other, T_local_mine);
         Matrix6d info;
-        if (!CandidateInformation(m, mine_is_from, T_world_other, T_local_mine,
-                                  path_length.at(mine), path_length.at(other), options, T0,
-                                  &info))
+        // The drift of both robots' odometry up to the poses involved.
+        if (!FrameCandidateInformation(m, mine_is_from, T_world_other, T_local_mine,
+                                       path_length.at(mine) + path_length.at(other),
+                                       Drift(options), T0, &info))
           continue;
         candidates.push_back(T0);
         information.push_back(info);
@@ -196,9 +157,9 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
       s = std::abs(s_from - s_to);
       lever = (local.at(m.from).t - local.at(m.to).t).norm();
     }
-    const double sigma_r = options.rotation_floor_rad + options.rotation_drift_rad_per_m * s;
-    const double sigma_t =
-        options.translation_floor_m + options.translation_drift * s + lever * sigma_r;
+    const FrameDriftModel drift = Drift(options);
+    const double sigma_r = drift.SigmaRotation(s);
+    const double sigma_t = drift.SigmaTranslation(s, lever);
     const Eigen::LDLT<Matrix6d> info_ldlt(m.information);
     if (info_ldlt.info() != Eigen::Success) continue;
     Matrix6d cov = info_ldlt.solve(Matrix6d::Identity());
