@@ -1,0 +1,167 @@
+#include "chorus/frontend/coarsening.h"
+
+#include <Eigen/LU>
+#include <cmath>
+#include <sstream>
+
+namespace chorus::frontend {
+
+bool CoarseningOptions::IsValid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(distance_m >= 0) || !std::isfinite(distance_m)) {
+    return fail("coarsening.distance_m must be finite and >= 0");
+  }
+  if (!(max_rotation_rad >= 0)) return fail("coarsening.max_rotation_rad must be >= 0");
+  return true;
+}
+
+bool CoarseAnchor::operator==(const CoarseAnchor& o) const {
+  return node == o.node && T_node_keyframe.t == o.T_node_keyframe.t &&
+         T_node_keyframe.q.coeffs() == o.T_node_keyframe.q.coeffs();
+}
+
+Coarsener::Coarsener(RobotId robot, const CoarseningOptions& options)
+    : robot_(robot), options_(options) {}
+
+Result<CoarseAnchor> Coarsener::Add(PoseId pose, const Pose3& T_odom_body) {
+  const std::string where = "coarsening: keyframe " + GlobalPoseId(robot_, pose).ToString();
+  if (!T_odom_body.AllFinite()) return InvalidArgument(where + ": pose is not finite");
+  if (!anchors_.empty() && pose.value() <= anchors_.rbegin()->first) {
+    return InvalidArgument(where + ": pose ids must increase (last was " +
+                           std::to_string(anchors_.rbegin()->first) + ")");
+  }
+  bool start_new = num_nodes_ == 0;
+  if (!start_new) {
+    const Pose3& T_odom_node = node_poses_.back();
+    const bool near = TranslationDistance(T_odom_node, T_odom_body) <= options_.distance_m;
+    const bool turned = RotationDistance(T_odom_node, T_odom_body) > options_.max_rotation_rad;
+    const bool full = options_.max_keyframes_per_node > 0 &&
+                      node_sizes_.back() >= static_cast<int64_t>(options_.max_keyframes_per_node);
+    start_new = !near || turned || full;
+  }
+  if (start_new) {
+    node_poses_.push_back(T_odom_body);
+    node_sizes_.push_back(0);
+    ++num_nodes_;
+  }
+  CoarseAnchor anchor;
+  anchor.node = GlobalPoseId(robot_, PoseId(num_nodes_ - 1));
+  anchor.T_node_keyframe = start_new ? Pose3::Identity() : node_poses_.back().Inverse() * T_odom_body;
+  ++node_sizes_.back();
+  anchors_.emplace(pose.value(), anchor);
+  return anchor;
+}
+
+const CoarseAnchor* Coarsener::Find(PoseId pose) const {
+  auto it = anchors_.find(pose.value());
+  return it == anchors_.end() ? nullptr : &it->second;
+}
+
+Matrix6d ComposeInformation(const Pose3& X, const Pose3& Z, const Pose3& Y,
+                            const Matrix6d& information_Z) {
+  // T = X Z Y^-1. With Z perturbed as (t_Z + dt, R_Z Exp(w)) and Y^-1 = (R_c, t_c):
+  //   dt_T = R_X dt - R_X R_Z [t_c]x w,   w_T = R_Y w.
+  const Eigen::Matrix3d R_X = X.R(), R_Z = Z.R(), R_Y = Y.R();
+  const Eigen::Vector3d t_c = -(R_Y.transpose() * Y.t);
+  Matrix6d J = Matrix6d::Zero();
+  J.block<3, 3>(0, 0) = R_X;
+  J.block<3, 3>(0, 3) = -R_X * R_Z * Hat(t_c);
+  J.block<3, 3>(3, 3) = R_Y;
+  const Matrix6d J_inv = J.inverse();
+  Matrix6d info = J_inv.transpose() * information_Z * J_inv;
+  return 0.5 * (info + info.transpose());
+}
+
+Measurement MapMeasurement(const Measurement& m, const CoarseAnchor& from, const CoarseAnchor& to) {
+  Measurement out = m;
+  out.from = from.node;
+  out.to = to.node;
+  const Pose3& X = from.T_node_keyframe;
+  const Pose3& Y = to.T_node_keyframe;
+  out.T_from_to = X * m.T_from_to * Y.Inverse();
+  out.information = ComposeInformation(X, m.T_from_to, Y, m.information);
+  return out;
+}
+
+std::string CoarseningSummary::BriefReport() const {
+  std::ostringstream s;
+  s.precision(3);
+  s << keyframes << " keyframes -> " << nodes << " nodes (" << 100.0 * reduction()
+    << "% fewer); " << measurements_in << " measurements: " << measurements_mapped << " mapped, "
+    << measurements_internal << " internal, " << measurements_pending << " pending";
+  return s.str();
+}
+
+Result<CoarseGraph> CoarsenGraph(const PoseGraph& keyframes, const CoarseningOptions& options,
+                                 const std::map<GlobalPoseId, CoarseAnchor>& external) {
+  std::string why;
+  if (!options.IsValid(&why)) return InvalidArgument(why);
+  CoarseGraph out;
+  out.graph.planar = keyframes.planar;
+  out.graph.key_format = keyframes.key_format;
+  for (const auto& [id, anchor] : external) {
+    if (keyframes.HasPose(id)) {
+      return InvalidArgument("coarsening: external anchor given for " + id.ToString() +
+                             ", a pose of the graph");
+    }
+  }
+  // poses is ordered by (robot, pose): one Coarsener per robot in turn.
+  std::map<RobotId, Coarsener> coarseners;
+  for (const auto& [id, node] : keyframes.poses) {
+    auto it = coarseners.try_emplace(id.robot, id.robot, options).first;
+    const size_t nodes_before = it->second.num_nodes();
+    CHORUS_ASSIGN_OR_RETURN(CoarseAnchor anchor, it->second.Add(id.pose, node.T_world_body));
+    if (it->second.num_nodes() > nodes_before) {
+      out.graph.poses[anchor.node] = node;  // the anchor keyframe's pose and time
+    }
+    if (keyframes.fixed.count(id)) out.graph.fixed.insert(anchor.node);
+    out.anchors.emplace(id, anchor);
+  }
+  out.summary.keyframes = keyframes.poses.size();
+  out.summary.nodes = out.graph.poses.size();
+  out.summary.measurements_in = keyframes.measurements.size();
+  auto find = [&](const GlobalPoseId& id) -> const CoarseAnchor* {
+    if (auto it = out.anchors.find(id); it != out.anchors.end()) return &it->second;
+    if (auto it = external.find(id); it != external.end()) return &it->second;
+    return nullptr;
+  };
+  for (const Measurement& m : keyframes.measurements) {
+    const CoarseAnchor* a = find(m.from);
+    const CoarseAnchor* b = find(m.to);
+    if (a == nullptr || b == nullptr) {
+      out.pending.push_back(m);
+      ++out.summary.measurements_pending;
+      continue;
+    }
+    if (a->node == b->node) {
+      ++out.summary.measurements_internal;
+      continue;
+    }
+    Measurement c = MapMeasurement(m, *a, *b);
+    // Odometry between the last keyframe of a node and the first of the next stays odometry.
+    c.known_inlier = m.known_inlier;
+    out.graph.measurements.push_back(std::move(c));
+    ++out.summary.measurements_mapped;
+  }
+  return out;
+}
+
+Result<std::map<GlobalPoseId, Pose3>> RecoverKeyframePoses(
+    const std::map<GlobalPoseId, CoarseAnchor>& anchors,
+    const std::map<GlobalPoseId, PoseNode>& optimized) {
+  std::map<GlobalPoseId, Pose3> out;
+  for (const auto& [id, anchor] : anchors) {
+    auto it = optimized.find(anchor.node);
+    if (it == optimized.end()) {
+      return NotFound("coarsening: keyframe " + id.ToString() + ": its node " +
+                      anchor.node.ToString() + " is not in the optimized graph");
+    }
+    out.emplace(id, it->second.T_world_body * anchor.T_node_keyframe);
+  }
+  return out;
+}
+
+}  // namespace chorus::frontend
