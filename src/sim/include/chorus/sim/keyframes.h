@@ -121,6 +121,8 @@ struct KeyframeMission {
   std::vector<RobotKeyframes> robots;  // index = robot id
   // Ground-truth positions of every robot every 1 / position_rate_hz seconds (global frame).
   std::vector<PositionSample> positions;
+  // Per street-network segment: 1 if it was built from prototype tiles (perceptual aliasing).
+  std::vector<uint8_t> aliased_segments;
   KeyframeSimSummary summary;
 };
 
