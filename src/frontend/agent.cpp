@@ -66,6 +66,7 @@ FrontendStats FrontendAgent::stats() const {
   s.candidate_queue = impl_->queue.size();
   s.own_keyframes_kept = impl_->own.size();
   s.unacked_loop_closures = impl_->unacked.size();
+  s.keyframe_requests_in_flight = impl_->in_flight.size();
   return s;
 }
 

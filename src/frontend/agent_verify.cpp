@@ -211,7 +211,7 @@ void FrontendAgent::Impl::Verify(const Candidate& c, const vision::Keyframe& a,
   meas.from = a.id;
   meas.to = b.id;
   meas.T_from_to = X * r->T_a_b * Y.Inverse();
-  meas.information = ComposeInformation(X, r->T_a_b, Y, info_sensor);
+  meas.information = ComposeInformation(Y, info_sensor);
   std::string why;
   if (!meas.T_from_to.AllFinite() || !IsValidInformation(meas.information, &why)) {
     ++stats.rejected;

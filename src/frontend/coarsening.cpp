@@ -60,15 +60,13 @@ const CoarseAnchor* Coarsener::Find(PoseId pose) const {
   return it == anchors_.end() ? nullptr : &it->second;
 }
 
-Matrix6d ComposeInformation(const Pose3& X, const Pose3& Z, const Pose3& Y,
-                            const Matrix6d& information_Z) {
-  // T = X Z Y^-1. With Z perturbed as (t_Z + dt, R_Z Exp(w)) and Y^-1 = (R_c, t_c):
-  //   dt_T = R_X dt - R_X R_Z [t_c]x w,   w_T = R_Y w.
-  const Eigen::Matrix3d R_X = X.R(), R_Z = Z.R(), R_Y = Y.R();
-  const Eigen::Vector3d t_c = -(R_Y.transpose() * Y.t);
+Matrix6d ComposeInformation(const Pose3& Y, const Matrix6d& information_Z) {
+  // Z_hat = Z * P with P = (Exp(w), dt) small: T^-1 T_hat = Y P Y^-1, whose [t; rot] is
+  // [R_Y dt + [t_Y]x R_Y w; R_Y w] to first order.
+  const Eigen::Matrix3d R_Y = Y.R();
   Matrix6d J = Matrix6d::Zero();
-  J.block<3, 3>(0, 0) = R_X;
-  J.block<3, 3>(0, 3) = -R_X * R_Z * Hat(t_c);
+  J.block<3, 3>(0, 0) = R_Y;
+  J.block<3, 3>(0, 3) = Hat(Y.t) * R_Y;
   J.block<3, 3>(3, 3) = R_Y;
   const Matrix6d J_inv = J.inverse();
   Matrix6d info = J_inv.transpose() * information_Z * J_inv;
@@ -82,7 +80,7 @@ Measurement MapMeasurement(const Measurement& m, const CoarseAnchor& from, const
   const Pose3& X = from.T_node_keyframe;
   const Pose3& Y = to.T_node_keyframe;
   out.T_from_to = X * m.T_from_to * Y.Inverse();
-  out.information = ComposeInformation(X, m.T_from_to, Y, m.information);
+  out.information = ComposeInformation(Y, m.information);
   return out;
 }
 

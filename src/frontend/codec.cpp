@@ -165,7 +165,10 @@ class Parser {
     for (double& x : v) CHORUS_RETURN_IF_ERROR(F64(&x, f));
     const Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);
     if (std::abs(q.norm() - 1.0) > 1e-6) return Fail(f, "quaternion is not unit");
-    *T = Pose3(q, Eigen::Vector3d(v[0], v[1], v[2]));
+    // Keep the sender's bits when already unit (round trips are exact), else renormalize.
+    T->q = q;
+    if (std::abs(q.squaredNorm() - 1.0) > 1e-12) T->q.normalize();
+    T->t = Eigen::Vector3d(v[0], v[1], v[2]);
     return Status::Ok();
   }
   Status Anchor(CoarseAnchor* a, const char* f) {

@@ -77,10 +77,10 @@ class Coarsener {
 // The result's known_inlier and weight are the input's.
 Measurement MapMeasurement(const Measurement& keyframe_level, const CoarseAnchor& from,
                            const CoarseAnchor& to);
-// Information of T_A_B = X * Z * Y^-1 given the information of Z (X, Y constant), in Chorus's
-// [translation; rotation] decoupled convention.
-Matrix6d ComposeInformation(const Pose3& X, const Pose3& Z, const Pose3& Y,
-                            const Matrix6d& information_Z);
+// Information of T = X * Z * Y^-1 given the information of Z (X, Y constant). Residuals are
+// Between(Z, Z_hat) = Log(Z^-1 Z_hat) (right perturbations, [translation; rotation]); the
+// residual of T is then Ad(Y) times Z's, so only Y matters: Omega_T = Ad(Y)^-T Omega_Z Ad(Y)^-1.
+Matrix6d ComposeInformation(const Pose3& Y, const Matrix6d& information_Z);
 
 struct CoarseningSummary {
   size_t keyframes = 0;

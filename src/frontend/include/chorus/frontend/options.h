@@ -109,6 +109,11 @@ struct FrontendStats {
   size_t candidate_queue = 0;
   size_t own_keyframes_kept = 0;
   size_t unacked_loop_closures = 0;
+  size_t keyframe_requests_in_flight = 0;
+  // Nothing queued, in flight or unacknowledged.
+  bool Idle() const {
+    return candidate_queue == 0 && unacked_loop_closures == 0 && keyframe_requests_in_flight == 0;
+  }
 
   uint64_t BytesSent() const;
   // "kf 120, bow rx 80 (missing 0, recovered 12), cand 9, verified 5/9, lc sent 3 acked 3 rx 2"
