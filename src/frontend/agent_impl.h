@@ -86,6 +86,13 @@ struct FrontendAgent::Impl {
   std::set<Candidate, CandidateOrder> queue;
   std::set<std::pair<GlobalPoseId, GlobalPoseId>> seen_pairs;
   std::map<uint64_t, KeyframeRequest> in_flight;  // request id -> request
+  // Recently received peer keyframes with their anchors (front = most recent).
+  struct CachedKeyframe {
+    vision::Keyframe keyframe;
+    CoarseAnchor anchor;
+  };
+  std::vector<CachedKeyframe> peer_cache;
+  std::set<LoopClosureId> acked;
   uint64_t next_request_id = 1;
 
   // Loop closures.
@@ -110,6 +117,8 @@ struct FrontendAgent::Impl {
   void QueryOwnKeyframe(const GlobalPoseId& id, const vision::BowVector& bow);
   void QueryPeerVector(const GlobalPoseId& id, const vision::BowVector& bow, const PeerBow& peer);
   void Dispatch(double now_s);
+  const CachedKeyframe* Cached(const GlobalPoseId& id) const;
+  void Cache(vision::Keyframe keyframe, const CoarseAnchor& anchor);
   void CheckTimeouts(double now_s);
   void ResendLoopClosures(double now_s);
   Status OnKeyframeRequest(RobotId from, const KeyframeRequestMsg& m);

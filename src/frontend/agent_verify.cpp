@@ -22,6 +22,8 @@ const vision::BowVector* PreviousIn(const vision::BowDatabase& db, GlobalPoseId 
 
 }  // namespace
 
+static LoopClosureMsg ToMessage(const LoopClosure& lc);
+
 // --- candidates ------------------------------------------------------------------------------
 
 void FrontendAgent::Impl::Offer(const Candidate& c) {
@@ -95,6 +97,17 @@ void FrontendAgent::Impl::Dispatch(double now_s) {
       }
       ++intra_done;
       Verify(c, own_it->second.keyframe, other->second.keyframe, other->second.anchor, now_s);
+      continue;
+    }
+    if (const CachedKeyframe* hit = Cached(c.other)) {
+      if (intra_done >= options.max_intra_verifications_per_tick) {
+        ++it;
+        continue;
+      }
+      it = queue.erase(it);
+      ++intra_done;
+      ++stats.keyframe_cache_hits;
+      Verify(c, own_it->second.keyframe, hit->keyframe, hit->anchor, now_s);
       continue;
     }
     if (in_flight.size() >= options.max_keyframe_requests_in_flight ||
@@ -191,7 +204,22 @@ Status FrontendAgent::Impl::OnKeyframeResponse(RobotId from, const KeyframeRespo
     return Status::Ok();
   }
   Verify(c, own_it->second.keyframe, *kf, m.anchor, now_s);
+  Cache(std::move(kf).value(), m.anchor);
   return Status::Ok();
+}
+
+const FrontendAgent::Impl::CachedKeyframe* FrontendAgent::Impl::Cached(
+    const GlobalPoseId& kf) const {
+  for (const CachedKeyframe& c : peer_cache) {
+    if (c.keyframe.id == kf) return &c;
+  }
+  return nullptr;
+}
+
+void FrontendAgent::Impl::Cache(vision::Keyframe keyframe, const CoarseAnchor& anchor) {
+  if (options.peer_keyframe_cache == 0 || Cached(keyframe.id) != nullptr) return;
+  peer_cache.insert(peer_cache.begin(), CachedKeyframe{std::move(keyframe), anchor});
+  if (peer_cache.size() > options.peer_keyframe_cache) peer_cache.pop_back();
 }
 
 void FrontendAgent::Impl::Verify(const Candidate& c, const vision::Keyframe& a,
@@ -233,18 +261,8 @@ void FrontendAgent::Impl::Verify(const Candidate& c, const vision::Keyframe& a,
     ++stats.loop_closures_intra;
     return;
   }
-  LoopClosureMsg msg;
-  msg.id = lc.id;
-  msg.from = meas.from;
-  msg.to = meas.to;
-  msg.T_from_to = meas.T_from_to;
-  msg.information = meas.information;
-  msg.from_anchor = lc.from_anchor;
-  msg.to_anchor = lc.to_anchor;
-  msg.score = lc.score;
-  msg.inliers = static_cast<uint32_t>(std::max(0, lc.inliers));
   ++stats.loop_closures_sent;
-  unacked.emplace(lc.id, UnackedLoopClosure{msg});
+  unacked.emplace(lc.id, UnackedLoopClosure{ToMessage(lc)});
   ResendLoopClosures(now_s);
 }
 
@@ -302,8 +320,56 @@ Status FrontendAgent::Impl::OnAck(RobotId from, const LoopClosureAckMsg& m) {
     return Drop(InvalidArgument(where + ": acks a loop closure sent to another robot"));
   }
   unacked.erase(it);
+  acked.insert(m.id);
   ++stats.loop_closures_acked;
   return Status::Ok();
 }
+
+static LoopClosureMsg ToMessage(const LoopClosure& lc) {
+  LoopClosureMsg msg;
+  msg.id = lc.id;
+  msg.from = lc.measurement.from;
+  msg.to = lc.measurement.to;
+  msg.T_from_to = lc.measurement.T_from_to;
+  msg.information = lc.measurement.information;
+  msg.from_anchor = lc.from_anchor;
+  msg.to_anchor = lc.to_anchor;
+  msg.score = lc.score;
+  msg.inliers = static_cast<uint32_t>(std::max(0, lc.inliers));
+  return msg;
+}
+
+Status FrontendAgent::RestoreLoopClosure(const LoopClosure& lc, bool acknowledged) {
+  Impl& d = *impl_;
+  const Measurement& m = lc.measurement;
+  const std::string where = "front-end: restoring loop closure " +
+                            std::to_string(lc.id.verifier.value()) + ":" +
+                            std::to_string(lc.id.seq);
+  if (m.from.robot != d.id && m.to.robot != d.id) {
+    return InvalidArgument(where + ": touches neither keyframe of this robot");
+  }
+  if (lc.id.verifier != m.from.robot) return InvalidArgument(where + ": verifier is not 'from'");
+  if (m.from == m.to) return InvalidArgument(where + ": joins a keyframe to itself");
+  std::string why;
+  if (!m.T_from_to.AllFinite() || !IsValidInformation(m.information, &why)) {
+    return InvalidArgument(where + ": bad relative pose or information " + why);
+  }
+  if (d.loop_closures.count(lc.id)) return InvalidArgument(where + ": already known");
+  d.loop_closures.emplace(lc.id, lc);
+  if (m.from.robot == d.id) {
+    d.seen_pairs.insert({m.from, m.to});
+    d.next_loop_closure = std::max(d.next_loop_closure, lc.id.seq + 1);
+    if (m.to.robot != d.id) {
+      if (acknowledged) {
+        d.acked.insert(lc.id);
+      } else {
+        d.unacked.emplace(lc.id, UnackedLoopClosure{ToMessage(lc)});
+      }
+    }
+  }
+  return Status::Ok();
+}
+
+std::set<LoopClosureId> FrontendAgent::AckedLoopClosures() const { return impl_->acked; }
 
 }  // namespace chorus::frontend

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <iostream>
 #include <map>
 
 #include "test_world.h"
@@ -80,6 +81,13 @@ void CheckLoopClosures(Harness& h, const Mission& m, size_t* inter, size_t* intr
       EXPECT_TRUE(got[r].emplace(lc.id, lc).second) << "robot " << r << " got a loop closure twice";
     }
     EXPECT_EQ(got[r].size(), h.agent(r).loop_closures().size());
+    // One loop closure per keyframe pair (a restarted verifier does not verify a pair again).
+    std::set<std::pair<GlobalPoseId, GlobalPoseId>> pairs;
+    for (const auto& [id, lc] : got[r]) {
+      EXPECT_TRUE(pairs.insert({lc.measurement.from, lc.measurement.to}).second)
+          << "robot " << r << ": pair " << lc.measurement.from.ToString() << "-"
+          << lc.measurement.to.ToString() << " twice";
+    }
   }
   for (size_t r = 0; r < h.size(); ++r) {
     for (const auto& [id, lc] : got[r]) {
@@ -121,6 +129,7 @@ TEST(FrontendAgent, FindsInterAndIntraRobotLoopClosuresOnAPerfectLink) {
   EXPECT_GE(intra, 1u);  // robot 2 at place 6
   for (size_t r = 0; r < h.size(); ++r) {
     const FrontendStats s = h.agent(r).stats();
+    std::cout << "robot " << r << ": " << s.BriefReport() << " rejected " << s.rejected << " abandoned " << s.candidates_abandoned << " repeated " << s.candidates_repeated << "\n";
     EXPECT_EQ(s.bow_missing, 0u) << s.BriefReport();
     EXPECT_EQ(s.unacked_loop_closures, 0u);
     EXPECT_EQ(s.messages_dropped, 0u) << s.last_drop_reason;
@@ -187,6 +196,61 @@ TEST(FrontendAgent, ExactlyOnceEvenWhenControlMessagesAreLostAndDuplicated) {
   // Lost acks and duplicated messages made copies arrive; each was ignored.
   EXPECT_GT(transmissions, sent);
   EXPECT_GT(duplicates, 0u);
+}
+
+TEST(FrontendAgent, RestartFromStoredLoopClosuresNeitherLosesNorDuplicates) {
+  const Mission m = MakeMission(kRoutes, 6, 44);
+  FrontendOptions o;
+  LinkModel link;
+  link.loss = 0.45;
+  link.duplicate = 0.2;
+  link.max_delay_s = 1.5;
+  link.lose_reliable = true;
+  Harness h(MakeAgents(m, o), link, 13);
+  size_t longest = 0;
+  for (const auto& r : m.robots) longest = std::max(longest, r.size());
+  double t = 0;
+  size_t restarts = 0;
+  for (size_t k = 0; k < longest; ++k) {
+    for (size_t r = 0; r < m.robots.size(); ++r) {
+      if (k < m.robots[r].size()) h.AddKeyframe(r, m.robots[r][k], t);
+    }
+    for (int s = 0; s < 5; ++s) h.Step(t += 0.1);
+    // Kill robots 0 and 1 (verifier and receiver) mid-mission, restart from what they stored.
+    if (k == 15 || k == 22) {
+      for (size_t r : {size_t{0}, size_t{1}}) {
+        const std::set<LoopClosureId> acked = h.agent(r).AckedLoopClosures();
+        Result<FrontendAgent> fresh = FrontendAgent::Create(RobotId(static_cast<uint32_t>(r)),
+                                                            m.vocabulary, o);
+        ASSERT_TRUE(fresh.ok());
+        for (const LoopClosure& lc : h.received(r)) {
+          ASSERT_TRUE(fresh->RestoreLoopClosure(lc, acked.count(lc.id) > 0).ok());
+        }
+        for (size_t j = 0; j <= k && j < m.robots[r].size(); ++j) {
+          ASSERT_TRUE(fresh->AddKeyframe(m.robots[r][j].keyframe, m.robots[r][j].T_world_body, t)
+                          .ok());
+        }
+        if (!h.received(r).empty()) {  // restoring one twice is an error
+          EXPECT_FALSE(fresh->RestoreLoopClosure(h.received(r)[0], true).ok());
+        }
+        EXPECT_FALSE(fresh->RestoreLoopClosure(LoopClosure{}, true).ok());  // a self-loop
+        h.Restart(r, std::move(fresh).value());
+        ++restarts;
+      }
+    }
+  }
+  h.SetDisconnections(false);
+  for (double end = t + 200; t < end;) {
+    h.Step(t += 0.1);
+    bool idle = true;
+    for (size_t r = 0; r < h.size(); ++r) idle = idle && h.agent(r).stats().Idle();
+    if (idle && t > end - 170) break;
+  }
+  EXPECT_EQ(restarts, 4u);
+  size_t inter = 0, intra = 0;
+  CheckLoopClosures(h, m, &inter, &intra);
+  EXPECT_GE(inter, 3u);
+  for (size_t r = 0; r < h.size(); ++r) EXPECT_TRUE(h.agent(r).stats().Idle());
 }
 
 TEST(FrontendAgent, HostileAndUnexpectedMessagesAreRejectedWithAReason) {

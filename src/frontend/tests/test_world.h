@@ -221,6 +221,9 @@ class Harness {
     Collect(robot, now_s);
   }
 
+  // Replaces robot i's agent (a restarted process); messages in flight stay in flight.
+  void Restart(size_t i, FrontendAgent agent) { agents_[i] = std::move(agent); }
+
   uint64_t lost = 0, duplicated = 0, delivered = 0;
   uint64_t handle_errors = 0;
 

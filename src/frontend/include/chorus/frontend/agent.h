@@ -37,6 +37,13 @@
 //     (LoopClosureAckMsg). j adds a loop closure the first time it sees its id and acks every
 //     copy, so each loop closure enters both graphs exactly once.
 //
+// Persistence (the robot's job): store every loop closure from TakeLoopClosures() before sending
+// the envelopes of the same step (the agent acks a loop closure in the step it is received), and
+// the acks seen (stats / AckedLoopClosures). After a restart: RestoreLoopClosure() each stored
+// one first, then AddKeyframe() the stored keyframes in order (seqs are a function of the
+// keyframe order, so they come out the same; pairs with a restored loop closure are not verified
+// again, and unacknowledged ones are resent).
+//
 // Relative poses are between body frames: T_from_to = T_body_sensor_a * T_sa_sb *
 // T_body_sensor_b^-1, with the verification covariance carried through that composition.
 
@@ -89,6 +96,14 @@ class FrontendAgent {
   Status Handle(const Envelope& envelope, double now_s);
   // Decodes bytes (codec.h) from `from` and handles them.
   Status HandleBytes(RobotId from, std::span<const uint8_t> bytes, double now_s);
+  // Restores a loop closure from durable storage (before keyframes are replayed): it is known
+  // (a copy from the peer is ignored and acked), its pair is not verified again, and if this
+  // robot verified it and it was not acknowledged it is sent again until acked. Not returned by
+  // TakeLoopClosures. Errors: a loop closure not touching this robot, or one already known.
+  Status RestoreLoopClosure(const LoopClosure& loop_closure, bool acknowledged);
+  // Ids of the inter-robot loop closures this robot verified that the peer acknowledged.
+  std::set<LoopClosureId> AckedLoopClosures() const;
+
   // Periodic work: BoW flush and heartbeats, resend requests, keyframe requests and timeouts,
   // intra-robot verifications, loop-closure resends.
   void Tick(double now_s);

@@ -43,7 +43,11 @@ struct FrontendOptions {
   size_t max_keyframe_requests_in_flight = 2;
   double keyframe_request_timeout_s = 10.0;
   int max_keyframe_attempts = 3;
-  // Verifications run per Tick for intra-robot candidates (bounds the compute of one Tick).
+  // Peer keyframes kept after verification (most recent first), so that further candidates with
+  // the same peer keyframe are verified without asking for it again (0: none).
+  size_t peer_keyframe_cache = 16;
+  // Verifications run per Tick without a request (intra-robot candidates and cached peer
+  // keyframes; bounds the compute of one Tick).
   size_t max_intra_verifications_per_tick = 4;
   // A loop closure not acknowledged after this long is sent again (while the peer is reachable).
   double loop_closure_resend_s = 3.0;
@@ -89,6 +93,7 @@ struct FrontendStats {
   uint64_t keyframe_request_timeouts = 0;
   uint64_t keyframe_responses_sent = 0;
   uint64_t keyframe_requests_unavailable = 0;  // answered "not kept"
+  uint64_t keyframe_cache_hits = 0;            // candidates verified with a cached peer keyframe
   uint64_t verifications = 0;
   uint64_t verified = 0;
   uint64_t rejected = 0;
