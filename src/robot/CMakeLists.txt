@@ -1,11 +1,11 @@
 # Module robot: one robot's process wiring the modules together (durable store, back-end over
 # comms, mission replay).
 chorus_add_library(robot
-  SOURCES records.cpp store.cpp
-  DEPS chorus::graph chorus::common)
+  SOURCES records.cpp store.cpp backend_link.cpp mission.cpp node.cpp
+  DEPS chorus::distributed chorus::comms chorus::graph chorus::common)
 
 chorus_add_test(test_robot
-  SOURCES tests/store_test.cpp
-  DEPS chorus::robot
+  SOURCES tests/store_test.cpp tests/backend_link_test.cpp
+  DEPS chorus::robot chorus::sim
   LABELS robot)
 target_include_directories(test_robot PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

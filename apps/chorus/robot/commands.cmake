@@ -1,0 +1,4 @@
+# Subcommand of the robot module: `chorus robot --config robot.yaml` (one robot process).
+list(APPEND CHORUS_APP_SOURCES ${CMAKE_CURRENT_LIST_DIR}/cmd_robot.cpp
+                               ${CMAKE_CURRENT_LIST_DIR}/robot_config.cpp)
+list(APPEND CHORUS_APP_LIBS chorus::robot)

@@ -1,0 +1,427 @@
+#include "chorus/robot/node.h"
+
+#include <algorithm>
+#include <limits>
+
+#include "bytes.h"
+#include "chorus/common/log.h"
+#include "records.h"
+
+namespace chorus::robot {
+namespace {
+
+constexpr const char* kLoopClosureTopic = "robot/loop_closure";
+constexpr const char* kAckTopic = "robot/loop_closure_ack";
+constexpr const char* kStateTopic = "robot/state";
+
+std::vector<uint8_t> EncodeLoopClosureMsg(const LoopClosureRecord& r) {
+  ByteWriter w;
+  w.U64(r.id);
+  w.U32(r.detector.value());
+  EncodeMeasurement(r.measurement, &w);
+  w.I64(r.detection_t_ns);
+  return std::move(w.bytes());
+}
+
+bool DecodeLoopClosureMsg(const std::vector<uint8_t>& p, LoopClosureRecord* r, std::string* why) {
+  ByteReader in(p.data(), p.size());
+  uint32_t detector = 0;
+  if (in.U64(&r->id) && in.U32(&detector) && DecodeMeasurement(&in, &r->measurement))
+    in.I64(&r->detection_t_ns);
+  r->detector = RobotId(detector);
+  if (in.error().empty() && !in.AtEnd()) in.Fail("trailing bytes");
+  *why = in.error();
+  return why->empty();
+}
+
+std::vector<uint8_t> EncodeU64(uint64_t v) {
+  ByteWriter w;
+  w.U64(v);
+  return std::move(w.bytes());
+}
+
+}  // namespace
+
+const char* ToString(NodeStopReason reason) {
+  return reason == NodeStopReason::kTeamDone ? "team_done" : "running";
+}
+
+const char* ToString(NodeEvent::Kind kind) {
+  switch (kind) {
+    case NodeEvent::Kind::kLoopClosureDetected: return "loop_closure_detected";
+    case NodeEvent::Kind::kLoopClosureReceived: return "loop_closure_received";
+    case NodeEvent::Kind::kLoopClosureAcked: return "loop_closure_acked";
+    case NodeEvent::Kind::kRoundEnded: return "round";
+  }
+  return "unknown";
+}
+
+bool NodeOptions::IsValid(std::string* why) const {
+  if (!backend.IsValid(why) || !link.IsValid(why)) return false;
+  if (!(resend_period_s > 0) || !(checkpoint_period_s > 0) || !(state_period_s > 0) ||
+      !(settle_s >= 0)) {
+    if (why) *why = "resend_period_s, checkpoint_period_s, state_period_s must be > 0, settle_s >= 0";
+    return false;
+  }
+  return true;
+}
+
+RobotNode::RobotNode(RobotMission mission, comms::Transport* transport, Store* store,
+                     NodeOptions options)
+    : mission_(std::move(mission)), transport_(transport), store_(store),
+      options_(std::move(options)) {}
+
+RobotNode::~RobotNode() = default;
+
+Status RobotNode::Start(double now_s) {
+  std::string why;
+  if (!options_.IsValid(&why)) return InvalidArgument("NodeOptions: " + why);
+  if (transport_->self() != mission_.robot)
+    return InvalidArgument("transport of robot " + std::to_string(transport_->self().value()) +
+                           " for the mission of robot " + std::to_string(mission_.robot.value()));
+  comms::TopicOptions lc;
+  lc.priority = 5;
+  lc.max_message_bytes = 4096;
+  comms::TopicOptions state;
+  state.reliability = comms::Reliability::kUnreliableLatest;
+  state.priority = 4;
+  state.max_message_bytes = 256;
+  CHORUS_RETURN_IF_ERROR(transport_->RegisterTopic(kLoopClosureTopic, lc));
+  CHORUS_RETURN_IF_ERROR(transport_->RegisterTopic(kAckTopic, lc));
+  CHORUS_RETURN_IF_ERROR(transport_->RegisterTopic(kStateTopic, state));
+  CHORUS_RETURN_IF_ERROR(Restore(now_s));
+  link_ = std::make_unique<BackendLink>(transport_, agent_.get(), options_.link);
+  CHORUS_RETURN_IF_ERROR(link_->Start());
+  for (RobotId r : mission_.team)
+    if (r != mission_.robot) peer_complete_[r] = false;
+  quiet_since_s_ = now_s;
+  return Status::Ok();
+}
+
+Status RobotNode::Restore(double now_s) {
+  const StoreContents& c = store_->contents();
+  const std::string where = store_->path() + ": ";
+  // Stored poses must be a prefix of the mission's.
+  for (const auto& [pose, rec] : c.odometry) {
+    if (pose.value() >= mission_.poses.size())
+      return FailedPrecondition(where + "pose " + std::to_string(pose.value()) +
+                                " is not in the mission of robot " +
+                                std::to_string(mission_.robot.value()));
+  }
+  while (next_pose_ < mission_.poses.size() && c.odometry.count(mission_.poses[next_pose_].pose))
+    ++next_pose_;
+  if (next_pose_ != c.odometry.size())
+    return FailedPrecondition(where + "stored poses are not consecutive from 0");
+  stats_.restored_poses = next_pose_;
+  stats_.poses = next_pose_;
+
+  PoseGraph g;
+  g.key_format = KeyFormat::kSymbol;
+  bool global = mission_.robot == RobotId(0);
+  std::map<PoseId, Pose3> estimate;
+  Pose3 T_world_local;
+  if (c.checkpoint && c.checkpoint->in_global_frame) {
+    global = true;
+    T_world_local = c.checkpoint->T_world_local;
+    for (const auto& [id, T] : c.checkpoint->poses) estimate[id] = T;
+    stats_.restored_checkpoint = true;
+  }
+  for (size_t k = 0; k < next_pose_; ++k) {
+    const OdometryRecord& rec = c.odometry.at(mission_.poses[k].pose);
+    const GlobalPoseId id(mission_.robot, rec.pose);
+    Pose3 T = rec.T_odom_body;
+    if (global) {
+      auto it = estimate.find(rec.pose);
+      if (it != estimate.end()) T = it->second;
+      else if (k > 0 && rec.edge)  // after the checkpoint: chain the odometry
+        T = g.poses.at(GlobalPoseId(mission_.robot, mission_.poses[k - 1].pose)).T_world_body *
+            rec.edge->T_from_to;
+      else T = T_world_local * rec.T_odom_body;
+    }
+    g.poses[id] = {T, rec.t_ns};
+    if (rec.edge) g.measurements.push_back(*rec.edge);
+  }
+  for (uint64_t id : c.loop_closure_order) {
+    const LoopClosureRecord& rec = c.loop_closures.at(id);
+    const Measurement& m = rec.measurement;
+    bool ready = true;
+    for (const GlobalPoseId& p : {m.from, m.to})
+      if (p.robot == mission_.robot && !g.HasPose(p)) ready = false;
+    if (ready) g.measurements.push_back(m);
+    else pending_.push_back(m);
+    ++stats_.restored_loop_closures;
+    if (rec.detector == mission_.robot) {
+      ++stats_.loop_closures_detected;
+      if (!rec.acked) last_sent_s_[id] = -std::numeric_limits<double>::infinity();
+    } else {
+      ++stats_.loop_closures_received;
+    }
+  }
+  for (uint64_t id : mission_.receives)
+    if (!c.loop_closures.count(id)) expected_.insert(id);
+  agent_ = std::make_unique<distributed::Agent>(mission_.robot, options_.backend);
+  if (!g.poses.empty() || global) CHORUS_RETURN_IF_ERROR(agent_->SetGraph(g, global));
+  agent_poses_ = next_pose_;
+  next_checkpoint_s_ = now_s + options_.checkpoint_period_s;
+  return Status::Ok();
+}
+
+Status RobotNode::AddDue(double mission_s) {
+  const int64_t t_ns = static_cast<int64_t>(mission_s * 1e9);
+  while (next_pose_ < mission_.poses.size() && mission_.poses[next_pose_].t_ns <= t_ns) {
+    CHORUS_ASSIGN_OR_RETURN(bool fresh, store_->AppendOdometry(mission_.poses[next_pose_]));
+    (void)fresh;  // false only when a restart replays what the store already holds
+    ++next_pose_;
+    ++stats_.poses;
+  }
+  while (next_detect_ < mission_.detects.size() &&
+         mission_.detects[next_detect_].record.detection_t_ns <= t_ns) {
+    const MissionLoopClosure& lc = mission_.detects[next_detect_++];
+    LoopClosureRecord rec = lc.record;
+    rec.acked = !lc.inter_robot;  // nothing to acknowledge for an intra-robot one
+    CHORUS_ASSIGN_OR_RETURN(bool fresh, store_->AppendLoopClosure(rec));
+    if (!fresh) continue;  // stored before a restart (and resent from Restore if not acked)
+    ++stats_.loop_closures_detected;
+    pending_.push_back(rec.measurement);
+    events_.push_back({NodeEvent::Kind::kLoopClosureDetected, mission_s, rec.id, lc.other,
+                       rec.measurement, {}});
+    if (lc.inter_robot) last_sent_s_[rec.id] = -std::numeric_limits<double>::infinity();
+  }
+  return Status::Ok();
+}
+
+Status RobotNode::FlushToAgent() {
+  if (agent_->in_round()) return Status::Ok();  // the agent takes additions between rounds
+  const GlobalPoseId first(mission_.robot, mission_.poses.empty() ? PoseId(0)
+                                                                   : mission_.poses[0].pose);
+  for (; agent_poses_ < next_pose_; ++agent_poses_) {
+    const OdometryRecord& rec = mission_.poses[agent_poses_];
+    const GlobalPoseId id(mission_.robot, rec.pose);
+    Pose3 T_arg = rec.T_odom_body;
+    if (agent_->in_global_frame() && agent_poses_ > 0 && rec.edge) {
+      // Continue from the back-end's latest estimate of the previous pose (AddPose maps its
+      // argument through T_world_local).
+      const GlobalPoseId prev(mission_.robot, mission_.poses[agent_poses_ - 1].pose);
+      T_arg = agent_->T_world_local().Inverse() * agent_->graph().pose(prev) * rec.edge->T_from_to;
+    }
+    if (agent_poses_ == 0 && !agent_->graph().HasPose(first)) {
+      PoseGraph g;
+      g.key_format = KeyFormat::kSymbol;
+      g.poses[id] = {rec.T_odom_body, rec.t_ns};
+      CHORUS_RETURN_IF_ERROR(agent_->SetGraph(g, mission_.robot == RobotId(0)));
+      continue;
+    }
+    CHORUS_RETURN_IF_ERROR(agent_->AddPose(id, T_arg, rec.t_ns));
+    if (rec.edge) CHORUS_RETURN_IF_ERROR(agent_->AddMeasurement(*rec.edge));
+  }
+  std::vector<Measurement> waiting;
+  for (const Measurement& m : pending_) {
+    bool ready = true;
+    for (const GlobalPoseId& p : {m.from, m.to})
+      if (p.robot == mission_.robot && !agent_->graph().HasPose(p)) ready = false;
+    if (!ready) {
+      waiting.push_back(m);
+      continue;
+    }
+    CHORUS_RETURN_IF_ERROR(agent_->AddMeasurement(m));
+  }
+  pending_ = std::move(waiting);
+  return Status::Ok();
+}
+
+Status RobotNode::HandleLoopClosures(double mission_s) {
+  const RobotId self = mission_.robot;
+  for (const comms::Message& msg : transport_->TakeMessages(kLoopClosureTopic)) {
+    LoopClosureRecord rec;
+    std::string why;
+    const std::string where =
+        "robot " + std::to_string(msg.origin.value()) + " on topic " + kLoopClosureTopic + ": ";
+    if (!DecodeLoopClosureMsg(msg.payload, &rec, &why)) {
+    } else if (rec.detector != msg.origin || LoopClosureDetector(rec.id) != rec.detector) {
+      why = "detector " + std::to_string(rec.detector.value()) + " is not the sender";
+    } else {
+      const Measurement& m = rec.measurement;
+      const bool touches = (m.from.robot == self) != (m.to.robot == self);
+      const GlobalPoseId own = m.from.robot == self ? m.from : m.to;
+      const GlobalPoseId peer = m.from.robot == self ? m.to : m.from;
+      if (!touches || peer.robot != msg.origin)
+        why = "loop closure " + m.from.ToString() + " -> " + m.to.ToString() +
+              " does not join this robot and the sender";
+      else if (own.pose.value() >= mission_.poses.size())
+        why = "loop closure refers to pose " + own.ToString() + " beyond the mission";
+    }
+    if (!why.empty()) {
+      ++stats_.rejected_messages;
+      stats_.last_error = where + why;
+      Log().warn("robot {}: dropped {}", self.value(), stats_.last_error);
+      continue;
+    }
+    rec.acked = true;  // received: nothing for this robot to wait for
+    CHORUS_ASSIGN_OR_RETURN(bool fresh, store_->AppendLoopClosure(rec));  // fsync'ed
+    if (fresh) {
+      ++stats_.loop_closures_received;
+      expected_.erase(rec.id);
+      pending_.push_back(rec.measurement);
+      events_.push_back({NodeEvent::Kind::kLoopClosureReceived, mission_s, rec.id, msg.origin,
+                         rec.measurement, {}});
+    } else {
+      ++stats_.duplicates_received;
+    }
+    // Acknowledge every copy: the sender may have missed an earlier ack.
+    const std::vector<uint8_t> ack = EncodeU64(rec.id);
+    auto r = transport_->Publish(kAckTopic, msg.origin, ack);
+    if (!r.ok()) return r.status();
+  }
+  return Status::Ok();
+}
+
+Status RobotNode::HandleAcks(double mission_s) {
+  for (const comms::Message& msg : transport_->TakeMessages(kAckTopic)) {
+    ByteReader in(msg.payload.data(), msg.payload.size());
+    uint64_t id = 0;
+    std::string why;
+    const auto& lcs = store_->contents().loop_closures;
+    auto it = lcs.end();
+    if (!in.U64(&id) || !in.AtEnd()) {
+      why = "malformed ack (" + std::to_string(msg.payload.size()) + " bytes)";
+    } else if ((it = lcs.find(id)) == lcs.end() || it->second.detector != mission_.robot) {
+      why = "ack of loop closure " + std::to_string(id) + " this robot did not send";
+    } else {
+      const Measurement& m = it->second.measurement;
+      if (m.from.robot != msg.origin && m.to.robot != msg.origin)
+        why = "ack of loop closure " + std::to_string(id) + " from a robot it does not touch";
+    }
+    if (!why.empty()) {
+      ++stats_.rejected_messages;
+      stats_.last_error = "robot " + std::to_string(msg.origin.value()) + " on topic " + kAckTopic +
+                          ": " + why;
+      Log().warn("robot {}: dropped {}", mission_.robot.value(), stats_.last_error);
+      continue;
+    }
+    CHORUS_ASSIGN_OR_RETURN(bool fresh, store_->AppendAck(id));
+    if (fresh) {
+      ++stats_.acks_received;
+      last_sent_s_.erase(id);
+      events_.push_back({NodeEvent::Kind::kLoopClosureAcked, mission_s, id, msg.origin,
+                         it->second.measurement, {}});
+    } else {
+      ++stats_.duplicate_acks;
+    }
+  }
+  return Status::Ok();
+}
+
+void RobotNode::HandleStates() {
+  for (const comms::Message& msg : transport_->TakeMessages(kStateTopic)) {
+    if (msg.payload.size() != 2 || msg.payload[0] > 1 || msg.payload[1] > 1 ||
+        !peer_complete_.count(msg.origin)) {
+      ++stats_.rejected_messages;
+      stats_.last_error = "robot " + std::to_string(msg.origin.value()) + " on topic " +
+                          kStateTopic + ": malformed state";
+      continue;
+    }
+    peer_complete_[msg.origin] = msg.payload[0] == 1;
+    peer_in_round_[msg.origin] = msg.payload[1] == 1;
+  }
+}
+
+Status RobotNode::MaybeCheckpoint(double now_s, double mission_s) {
+  if (now_s < next_checkpoint_s_ || agent_->in_round()) return Status::Ok();
+  next_checkpoint_s_ = now_s + options_.checkpoint_period_s;
+  CheckpointRecord cp;
+  cp.t_ns = static_cast<int64_t>(mission_s * 1e9);
+  cp.in_global_frame = agent_->in_global_frame();
+  cp.T_world_local = agent_->T_world_local();
+  for (const auto& [id, node] : agent_->graph().poses)
+    if (id.robot == mission_.robot) cp.poses.emplace_back(id.pose, node.T_world_body);
+  CHORUS_RETURN_IF_ERROR(store_->AppendCheckpoint(cp));
+  ++stats_.checkpoints;
+  return Status::Ok();
+}
+
+bool RobotNode::MissionComplete() const {
+  return next_pose_ == mission_.poses.size() && next_detect_ == mission_.detects.size() &&
+         last_sent_s_.empty() && expected_.empty() && pending_.empty() &&
+         agent_poses_ == next_pose_;
+}
+
+void RobotNode::UpdateDone(double now_s) {
+  bool busy = agent_->in_round() || !MissionComplete();
+  for (const auto& [r, c] : peer_complete_) busy = busy || !c;
+  for (const auto& [r, b] : peer_in_round_) busy = busy || b;
+  const size_t rounds = agent_->led_rounds().size();
+  if (busy || rounds != rounds_seen_) {
+    quiet_since_s_ = now_s;
+    rounds_seen_ = rounds;
+    stop_reason_ = NodeStopReason::kRunning;
+  } else if (now_s - quiet_since_s_ >= options_.settle_s) {
+    stop_reason_ = NodeStopReason::kTeamDone;
+  }
+}
+
+Status RobotNode::Step(double mission_s, double now_s) {
+  if (!agent_) return FailedPrecondition("RobotNode::Step before Start");
+  CHORUS_RETURN_IF_ERROR(AddDue(mission_s));
+  CHORUS_RETURN_IF_ERROR(HandleLoopClosures(mission_s));
+  CHORUS_RETURN_IF_ERROR(HandleAcks(mission_s));
+  HandleStates();
+  for (auto& [id, sent_s] : last_sent_s_) {
+    if (now_s - sent_s < options_.resend_period_s) continue;
+    const LoopClosureRecord& rec = store_->contents().loop_closures.at(id);
+    const Measurement& m = rec.measurement;
+    const RobotId other = m.from.robot == mission_.robot ? m.to.robot : m.from.robot;
+    if (std::isfinite(sent_s)) ++stats_.resends;
+    auto r = transport_->Publish(kLoopClosureTopic, other, EncodeLoopClosureMsg(rec));
+    if (!r.ok()) return r.status();
+    sent_s = now_s;
+  }
+  CHORUS_RETURN_IF_ERROR(FlushToAgent());
+  const size_t led = agent_->led_rounds().size();
+  CHORUS_RETURN_IF_ERROR(link_->Step(now_s));
+  for (size_t k = led; k < agent_->led_rounds().size(); ++k) {
+    NodeEvent e{NodeEvent::Kind::kRoundEnded, mission_s, 0, mission_.robot, {}, {}};
+    e.round = agent_->led_rounds()[k];
+    events_.push_back(std::move(e));
+  }
+  CHORUS_RETURN_IF_ERROR(MaybeCheckpoint(now_s, mission_s));
+  if (now_s >= next_state_s_) {
+    next_state_s_ = now_s + options_.state_period_s;
+    const std::vector<uint8_t> state{static_cast<uint8_t>(MissionComplete() ? 1 : 0),
+                                     static_cast<uint8_t>(agent_->in_round() ? 1 : 0)};
+    auto r = transport_->Publish(kStateTopic, comms::kAllRobots, state);
+    if (!r.ok()) return r.status();
+  }
+  UpdateDone(now_s);
+  return Status::Ok();
+}
+
+PoseGraph RobotNode::Graph() const {
+  const PoseGraph& a = agent_->graph();
+  PoseGraph g;
+  g.key_format = KeyFormat::kSymbol;
+  for (const auto& [id, node] : a.poses)
+    if (id.robot == mission_.robot) g.poses[id] = node;
+  for (const Measurement& m : a.measurements) {
+    g.measurements.push_back(m);
+    for (const GlobalPoseId& p : {m.from, m.to}) {
+      if (g.HasPose(p)) continue;
+      auto it = a.poses.find(p);
+      if (it != a.poses.end()) {
+        g.poses[p] = it->second;
+      } else {  // a neighbour's pose the back-end has not heard of: placed by the measurement
+        const bool own_from = m.from.robot == mission_.robot;
+        const Pose3& T_own = a.pose(own_from ? m.from : m.to);
+        g.poses[p] = {own_from ? T_own * m.T_from_to : T_own * m.T_from_to.Inverse(), kNoTimestamp};
+      }
+    }
+  }
+  if (mission_.robot == RobotId(0) && !mission_.poses.empty())
+    g.fixed.insert(GlobalPoseId(mission_.robot, mission_.poses[0].pose));
+  return g;
+}
+
+Trajectory RobotNode::OwnTrajectory() const { return TrajectoryOf(agent_->graph(), mission_.robot); }
+
+std::vector<NodeEvent> RobotNode::TakeEvents() { return std::exchange(events_, {}); }
+
+}  // namespace chorus::robot
