@@ -54,6 +54,15 @@ Status Agent::SetGraph(const PoseGraph& graph, bool in_global_frame) {
   s.graph = graph;
   s.in_global = in_global_frame || s.self == RobotId(0);
   s.T_world_local = Pose3::Identity();
+  s.odometry.clear();
+  double path = 0.0;
+  const Pose3* prev = nullptr;
+  for (const GlobalPoseId& id : s.graph.PosesOf(s.self)) {
+    const Pose3& T = s.graph.pose(id);
+    if (prev) path += (T.t - prev->t).norm();
+    s.odometry[id] = {path, T.t};
+    prev = &T;
+  }
   s.RebuildEdgeIndex();
   ++s.graph_version;
   ++s.poses_version;
@@ -80,6 +89,13 @@ Status Agent::AddPose(const GlobalPoseId& id, const Pose3& T_odom_body, int64_t 
     }
   }
   s.graph.poses[id] = {T, t_ns};
+  PoseOdometry odo{0.0, T_odom_body.t};
+  auto next = s.graph.poses.find(id);
+  if (next != s.graph.poses.begin() && std::prev(next)->first.robot == s.self) {
+    const PoseOdometry& before = s.odometry.at(std::prev(next)->first);
+    odo.path_length_m = before.path_length_m + (T_odom_body.t - before.t_local).norm();
+  }
+  s.odometry[id] = odo;
   ++s.graph_version;
   ++s.poses_version;
   return Status::Ok();
@@ -183,14 +199,21 @@ void Agent::Impl::SendPublicPoses(double /*now*/, bool force) {
   if (!in_global) return;  // local-frame poses are of no use to others
   for (RobotId p : reachable) {
     if (!force && poses_sent.count(p) && poses_sent[p] == poses_version) continue;
-    const std::vector<GlobalPoseId> shared = LocalProblem::PosesSharedWith(self, graph, p);
-    if (shared.empty()) continue;
     PublicPosesMsg msg;
-    msg.robot = self;
     msg.in_global_frame = true;
-    for (const GlobalPoseId& id : shared) msg.poses.push_back({id, graph.pose(id)});
+    FillPublicPoses(p, &msg);
+    if (msg.poses.empty()) continue;
     Send(p, std::move(msg));
     poses_sent[p] = poses_version;
+  }
+}
+
+void Agent::Impl::FillPublicPoses(RobotId peer, PublicPosesMsg* msg) const {
+  msg->robot = self;
+  for (const GlobalPoseId& id : LocalProblem::PosesSharedWith(self, graph, peer)) {
+    msg->poses.push_back({id, graph.pose(id)});
+    auto it = odometry.find(id);
+    msg->odometry.push_back(it == odometry.end() ? PoseOdometry{} : it->second);
   }
 }
 
@@ -208,6 +231,11 @@ void Agent::Impl::OnPublicPoses(const PublicPosesMsg& m, double now) {
                                          " include another robot's pose " + id.ToString());
     if (!T.AllFinite()) return Drop("public pose " + id.ToString() + " is not finite");
   }
+  if (!m.odometry.empty() && m.odometry.size() != m.poses.size())
+    return Drop("public poses of robot " + std::to_string(m.robot.value()) +
+                " carry odometry for " + std::to_string(m.odometry.size()) + " of " +
+                std::to_string(m.poses.size()) + " poses");
+  for (size_t k = 0; k < m.odometry.size(); ++k) neighbor_odometry[m.poses[k].first] = m.odometry[k];
   peers[m.robot].last_seen_s = now;
   if (m.round_id != 0) {
     if ((role != Role::kMember) || m.round_id != round.id)
@@ -238,7 +266,8 @@ void Agent::Impl::OnWeights(const WeightsMsg& m) {
 
 void Agent::Impl::TryFrameInit() {
   frame_data_changed = false;
-  auto est = EstimateFrame(self, graph, global_neighbor_poses, options.frame_init);
+  auto est = EstimateFrame(self, graph, global_neighbor_poses, neighbor_odometry,
+                           options.frame_init);
   if (!est.ok()) {
     Log().warn("robot {}: frame initialization failed: {}", self.value(), est.status().ToString());
     return;

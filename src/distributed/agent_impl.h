@@ -58,6 +58,9 @@ struct Agent::Impl {
   std::map<RobotId, PeerInfo> peers;
   std::map<RobotId, uint64_t> poses_sent;  // poses_version last sent to each peer
   std::map<GlobalPoseId, Pose3> global_neighbor_poses;  // other robots' poses in the world frame
+  // Odometry facts (path length, position in the odometry frame) of own poses, and of other
+  // robots' poses as their public-pose messages give them. They never change.
+  std::map<GlobalPoseId, PoseOdometry> odometry, neighbor_odometry;
   bool frame_data_changed = false;
   double last_status_s = kNever;
 
@@ -81,6 +84,10 @@ struct Agent::Impl {
   void Send(RobotId to, Message m) { outbox.push_back({self, to, std::move(m)}); }
   void Drop(const std::string& why);
   void RebuildEdgeIndex();
+  // Fills `msg` with the own poses shared with `peer` and their odometry facts.
+  void FillPublicPoses(RobotId peer, PublicPosesMsg* msg) const;
+  // Drift-gate flags (one per measurement) of the owned loop closures of the round being built.
+  std::vector<bool> DriftGate() const;
   double NoiseBound() const;
 
   // agent.cpp

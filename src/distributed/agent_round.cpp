@@ -2,6 +2,7 @@
 #include <algorithm>
 
 #include "agent_impl.h"
+#include "frame_init.h"
 #include "chorus/common/log.h"
 #include "chorus/common/timer.h"
 
@@ -29,6 +30,9 @@ void Agent::Impl::MaybePropose(double now) {
     if (!fresh && now - reachable_since[p] < options.peer_timeout_s) return;
     if (!fresh) continue;
     const StatusMsg& st = it->second.status;
+    // ...and a robot still outside the global frame time to join it, so that a cluster forms
+    // at once rather than one robot after the other.
+    if (!st.in_global_frame && now - reachable_since[p] < options.frame_init_wait_s) return;
     if (st.in_global_frame && st.round_id == 0 &&
         now - it->second.last_seen_s <= options.peer_timeout_s)
       candidates.insert(p);
@@ -143,14 +147,46 @@ void Agent::Impl::EnterRound(uint64_t id, RobotId leader, const std::set<RobotId
   round.ghost_sources = LocalProblem::GhostSources(self, graph, members);
   for (RobotId sink : LocalProblem::GhostSinks(self, graph, members)) {
     PublicPosesMsg msg;
-    msg.robot = self;
     msg.round_id = id;
     msg.in_global_frame = true;
-    for (const GlobalPoseId& p : LocalProblem::PosesSharedWith(self, graph, sink))
-      msg.poses.push_back({p, graph.pose(p)});
+    FillPublicPoses(sink, &msg);
     Send(sink, std::move(msg));
   }
   MaybeBuildProblem(now);
+}
+
+std::vector<bool> Agent::Impl::DriftGate() const {
+  if (!options.drift_gate || !kernel) return {};
+  const double gate = ChiSquareQuantile(options.drift_gate_probability, 6);
+  const FrameDriftModel drift = Drift(options.frame_init);
+  std::vector<bool> held_out(graph.measurements.size(), false);
+  size_t count = 0;
+  for (size_t k = 0; k < graph.measurements.size(); ++k) {
+    const Measurement& m = graph.measurements[k];
+    if (m.known_inlier || std::min(m.from.robot, m.to.robot) != self) continue;
+    if (!round.members.count(m.from.robot) || !round.members.count(m.to.robot)) continue;
+    // Both poses' current estimates and odometry facts; without them nothing can be said.
+    auto pose = [&](const GlobalPoseId& id) -> const Pose3* {
+      if (id.robot == self) return graph.HasPose(id) ? &graph.pose(id) : nullptr;
+      auto it = round.ghosts.find(id);
+      return it == round.ghosts.end() ? nullptr : &it->second;
+    };
+    auto odo = [&](const GlobalPoseId& id) -> const PoseOdometry* {
+      const auto& map = id.robot == self ? odometry : neighbor_odometry;
+      auto it = map.find(id);
+      return it == map.end() ? nullptr : &it->second;
+    };
+    const Pose3 *from = pose(m.from), *to = pose(m.to);
+    const PoseOdometry *of = odo(m.from), *ot = odo(m.to);
+    if (!from || !to || !of || !ot) continue;
+    if (DriftGateSquaredResidual(m, *from, *to, *of, *ot, drift) > gate) {
+      held_out[k] = true;
+      ++count;
+    }
+  }
+  Log().debug("robot {}: round {}: {} owned loop closures outside the drift gate", self.value(),
+              round.id, count);
+  return held_out;
 }
 
 void Agent::Impl::MaybeBuildProblem(double now) {
@@ -171,7 +207,7 @@ void Agent::Impl::MaybeBuildProblem(double now) {
     }
   }
   auto problem = LocalProblem::Build(self, graph, round.members, round.ghosts, prior,
-                                     options.max_elimination_degree);
+                                     options.max_elimination_degree, DriftGate());
   if (!problem.ok()) {
     Log().warn("robot {}: cannot join round {}: {}", self.value(), round.id,
                problem.status().ToString());

@@ -61,6 +61,10 @@ pb::Message ToProto(const Message& message) {
             Put(id, p->mutable_ids());
             Put(T_w, p->mutable_poses());
           }
+          for (const PoseOdometry& o : m.odometry) {
+            p->add_odometry(o.path_length_m);
+            for (int k = 0; k < 3; ++k) p->add_odometry(o.t_local[k]);
+          }
         } else if constexpr (std::is_same_v<T, RoundProposalMsg>) {
           auto* p = out.mutable_proposal();
           p->set_leader(m.leader.value());
@@ -94,6 +98,7 @@ pb::Message ToProto(const Message& message) {
           g->set_changed(m.gnc.changed);
           g->set_inliers(m.gnc.inliers);
           g->set_max_r2(m.gnc.max_r2);
+          g->set_held_out(m.gnc.held_out);
           Put(m.system, p->mutable_system());
         } else if constexpr (std::is_same_v<T, CommandMsg>) {
           auto* p = out.mutable_command();
@@ -240,6 +245,18 @@ Result<Message> Decode(const std::string& bytes, size_t max_bytes) {
       if (!AllFinite(s.poses()) || !UnitQuaternions(s.poses()))
         return Bad("public poses", "non-finite pose or non-unit quaternion");
       for (size_t k = 0; k < ids.size(); ++k) m.poses.push_back({ids[k], GetPose(s.poses(), int(k))});
+      if (s.odometry_size() != 0) {
+        if (size_t(s.odometry_size()) != 4 * ids.size())
+          return Bad("public poses", "odometry array does not match the ids");
+        if (!AllFinite(s.odometry())) return Bad("public poses", "non-finite odometry");
+        for (size_t k = 0; k < ids.size(); ++k) {
+          PoseOdometry o;
+          o.path_length_m = s.odometry(int(4 * k));
+          if (o.path_length_m < 0.0) return Bad("public poses", "negative odometry path length");
+          for (int i = 0; i < 3; ++i) o.t_local[i] = s.odometry(int(4 * k) + 1 + i);
+          m.odometry.push_back(o);
+        }
+      }
       return Message(m);
     }
     case pb::Message::kProposal: {
@@ -280,10 +297,13 @@ Result<Message> Decode(const std::string& bytes, size_t max_bytes) {
       m.gnc.changed = s.gnc().changed();
       m.gnc.inliers = s.gnc().inliers();
       m.gnc.max_r2 = s.gnc().max_r2();
+      m.gnc.held_out = s.gnc().held_out();
       if (!std::isfinite(m.cost) || !std::isfinite(m.cost_before_update) ||
           !std::isfinite(m.max_translation_change_m) || !std::isfinite(m.gnc.max_r2) ||
           !std::isfinite(m.model_decrease))
         return Bad("report", "non-finite cost or statistic");
+      if (m.gnc.held_out > m.gnc.candidates)
+        return Bad("report", "more loop closures held out than candidates");
       CHORUS_ASSIGN_OR_RETURN(m.system, Get(s.system()));
       return Message(m);
     }

@@ -3,15 +3,17 @@
 // with robots already in the global frame.
 
 #include <map>
-#include <cstdint>
 #include <string>
-#include <vector>
 
 #include "chorus/common/status.h"
 #include "chorus/distributed/options.h"
 #include "chorus/graph/pose_graph.h"
+#include "chorus/solver/frame_consensus.h"
 
 namespace chorus::distributed {
+
+// The drift model of the options (stage 1 and the drift gate of stage 2).
+FrameDriftModel Drift(const FrameInitOptions& options);
 
 struct FrameEstimate {
   bool accepted = false;  // inliers >= min_inliers
@@ -23,25 +25,15 @@ struct FrameEstimate {
 };
 
 // `graph`: the robot's own poses in its local frame and its measurements. `neighbor_poses`:
-// poses of other robots in the global frame (only those robots). Each inter-robot measurement
+// poses of other robots in the global frame (only those robots); `neighbor_odometry`: what is
+// known of their odometry (path lengths inflate a candidate's uncertainty by the neighbour's
+// drift too, as the centralized robust initialization does). Each inter-robot measurement
 // between an own pose and a known neighbour pose gives one candidate T_world_local, with the
 // measurement's information propagated to it; options.method picks the inliers, and the frame
 // is their (weighted least-squares or robust) average.
 Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
                                     const std::map<GlobalPoseId, Pose3>& neighbor_poses,
+                                    const std::map<GlobalPoseId, PoseOdometry>& neighbor_odometry,
                                     const FrameInitOptions& options);
-
-// Members of `set` at least min_separation_poses apart along the trajectory (greedy over the
-// sorted pose indices).
-size_t IndependentCount(const std::vector<size_t>& set, const std::vector<int64_t>& pose_index,
-                        int min_separation_poses);
-
-// kConsensus: for every candidate, the candidates consistent with it (see FrameInitMethod);
-// returns the largest such set (the first found among equals), indices into `candidates`.
-std::vector<size_t> LargestConsistentSet(const std::vector<Pose3>& candidates,
-                                         const std::vector<Pose3>& local_poses,
-                                         const std::vector<double>& path_lengths,
-                                         const std::vector<int64_t>& pose_index,
-                                         const FrameInitOptions& options);
 
 }  // namespace chorus::distributed

@@ -60,7 +60,12 @@ std::vector<GlobalPoseId> LocalProblem::PosesSharedWith(RobotId self, const Pose
 Result<LocalProblem> LocalProblem::Build(RobotId self, const PoseGraph& graph,
                                          const std::set<RobotId>& members,
                                          const std::map<GlobalPoseId, Pose3>& ghosts,
-                                         std::optional<Prior> prior, int max_elimination_degree) {
+                                         std::optional<Prior> prior, int max_elimination_degree,
+                                         const std::vector<bool>& held_out) {
+  if (!held_out.empty() && held_out.size() != graph.measurements.size())
+    return InvalidArgument("held-out flags for " + std::to_string(held_out.size()) +
+                           " measurements, the graph has " +
+                           std::to_string(graph.measurements.size()));
   LocalProblem p;
   p.self_ = self;
   p.max_elimination_degree_ = max_elimination_degree;
@@ -110,6 +115,7 @@ Result<LocalProblem> LocalProblem::Build(RobotId self, const PoseGraph& graph,
     f.Z = m.T_from_to;
     f.information = m.information;
     f.candidate = !m.known_inlier;
+    f.held_out = f.candidate && !held_out.empty() && held_out[k];
     p.factors_.push_back(f);
     p.current_.weights.push_back(m.weight);
   }
@@ -188,14 +194,18 @@ GncReport LocalProblem::UpdateWeights(const CommandMsg& command, const GncKernel
   for (size_t k = 0; k < factors_.size(); ++k) {
     if (!factors_[k].candidate) continue;
     ++report.candidates;
-    report.max_r2 = std::max(report.max_r2, r2[k]);
+    if (factors_[k].held_out) ++report.held_out;
+    else report.max_r2 = std::max(report.max_r2, r2[k]);
     const double old_w = s->weights[k];
     double w = old_w;
     switch (command.weights) {
       case WeightUpdate::kNone: break;
       case WeightUpdate::kReset: w = 1.0; break;
       case WeightUpdate::kGnc:
-        if (kernel) w = kernel->Weight(r2[k], command.mu, command.c2);
+        // Held out until the surrogate is TLS-like (mu >= 1), where only a measurement that
+        // fits gets a weight.
+        if (factors_[k].held_out && command.mu < 1.0) w = 0.0;
+        else if (kernel) w = kernel->Weight(r2[k], command.mu, command.c2);
         break;
       case WeightUpdate::kBinarize: w = old_w > 0.5 ? 1.0 : 0.0; break;
       case WeightUpdate::kClassify: w = r2[k] <= command.c2 ? 1.0 : 0.0; break;

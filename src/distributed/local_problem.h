@@ -31,10 +31,14 @@ class LocalProblem {
   // `graph` holds the robot's own poses (in the global frame) and every measurement touching
   // them; measurements to robots outside `members` are left out. `ghosts` gives the current
   // poses of other members' poses that owned measurements touch (missing ones are an error).
+  // `held_out` (empty, or one flag per measurement of `graph`): owned candidates the drift gate
+  // found inconsistent with the round's initial estimate; GNC keeps them at weight 0 while
+  // mu < 1, as the centralized solver does with its robust initialization's gate.
   static Result<LocalProblem> Build(RobotId self, const PoseGraph& graph,
                                     const std::set<RobotId>& members,
                                     const std::map<GlobalPoseId, Pose3>& ghosts,
-                                    std::optional<Prior> prior, int max_elimination_degree);
+                                    std::optional<Prior> prior, int max_elimination_degree,
+                                    const std::vector<bool>& held_out = {});
 
   // Other members whose poses this robot needs as ghosts, and those that need its poses.
   static std::set<RobotId> GhostSources(RobotId self, const PoseGraph& graph,
@@ -72,6 +76,7 @@ class LocalProblem {
     Pose3 Z;
     Matrix6d information;
     bool candidate;  // may be rejected by GNC (not a known inlier)
+    bool held_out;   // candidate outside the drift gate
   };
   struct State {
     std::vector<Pose3> poses;     // per variable

@@ -179,6 +179,7 @@ Result<RoundSolver::Decision> RoundSolver::StepImpl(
     agg.changed += r.gnc.changed;
     agg.inliers += r.gnc.inliers;
     agg.max_r2 = std::max(agg.max_r2, r.gnc.max_r2);
+    agg.held_out += r.gnc.held_out;
   }
   if (!std::isfinite(f_before) || !std::isfinite(f_new) || !std::isfinite(predicted))
     return Finish(reports, RoundStopReason::kNumericalFailure);
@@ -263,15 +264,19 @@ Result<RoundSolver::Decision> RoundSolver::StepImpl(
         if (kernel_->type() != RobustKernel::kTls) return Finish(reports, RoundStopReason::kConverged);
         return Commands(reports, false, false, WeightUpdate::kClassify);
       }
-      if (!kernel_ || agg.candidates == 0 || agg.max_r2 <= c2_)
-        return Finish(reports, RoundStopReason::kConverged);  // every residual within the bound
+      // Every residual within the bound (and none held out by the drift gate).
+      if (!kernel_ || agg.candidates == 0 || (agg.max_r2 <= c2_ && agg.held_out == 0))
+        return Finish(reports, RoundStopReason::kConverged);
       mu_ = kernel_->InitialMu(agg.max_r2, c2_);
       phase_ = Phase::kGncWeights;
       return Commands(reports, false, false, WeightUpdate::kGnc);
     }
     case Phase::kGncWeights: {
       const bool tls = kernel_->type() == RobustKernel::kTls;
-      if ((tls && agg.non_binary == 0 && agg.changed == 0) ||
+      // Below mu = 1 the TLS transition band is wider than [c2 / 2, 2 c2]: tiny weights there
+      // only mean "small so far", and measurements held out by the drift gate are not yet
+      // judged (as in the centralized solver).
+      if ((tls && agg.non_binary == 0 && agg.changed == 0 && mu_ >= 1.0) ||
           gnc_iterations_ >= options_.gnc.max_iterations) {
         phase_ = Phase::kRefine;
         solve_iterations_ = 0;

@@ -57,12 +57,15 @@ bool BackendOptions::IsValid(std::string* why) const {
   if (!(function_tolerance >= 0.0)) return Fail(why, "function_tolerance must be >= 0");
   if (!(relative_change_tolerance_m > 0.0))
     return Fail(why, "relative_change_tolerance_m (eps_rel) must be > 0");
+  if (!(drift_gate_probability > 0.0 && drift_gate_probability < 1.0))
+    return Fail(why, "drift_gate_probability must be in (0, 1)");
   if (max_solve_iterations < 1) return Fail(why, "max_solve_iterations must be >= 1");
   if (max_iterations_per_round < 1) return Fail(why, "max_iterations_per_round must be >= 1");
   if (max_elimination_degree < 0) return Fail(why, "max_elimination_degree must be >= 0");
   if (!(prior_precision > 0.0)) return Fail(why, "prior_precision must be > 0");
   if (!(initial_damping > 0.0)) return Fail(why, "initial_damping must be > 0");
   if (!(peer_timeout_s > 0.0)) return Fail(why, "peer_timeout_s must be > 0");
+  if (!(frame_init_wait_s >= 0.0)) return Fail(why, "frame_init_wait_s must be >= 0");
   if (!(status_period_s > 0.0)) return Fail(why, "status_period_s must be > 0");
   if (!(round_period_s >= 0.0)) return Fail(why, "round_period_s must be >= 0");
   return true;

@@ -6,28 +6,25 @@
 #include <set>
 #include <sstream>
 
-#include <Eigen/Cholesky>
-
 #include "chorus/common/log.h"
 #include "chorus/graph/chaining.h"
 #include "chorus/solver/frame_candidate.h"
+#include "chorus/solver/frame_consensus.h"
 #include "chorus/solver/pose_averaging.h"
 
 namespace chorus::solver_internal {
 namespace {
 
-// Each robot's poses in its own frame: intra-robot known inliers chained from its first pose
-// (kept at its value in the graph). Also the odometry path length up to each pose.
+// Each robot's poses in its own odometry frame: intra-robot known inliers chained from its first
+// pose at the identity (the frame the distributed back-end's robots start in). Also the
+// odometry path length up to each pose.
 Status OwnFrames(const PoseGraph& graph, std::map<GlobalPoseId, Pose3>* local,
                  std::map<GlobalPoseId, double>* path_length) {
   PoseGraph own;
   own.planar = graph.planar;
   std::set<GlobalPoseId> referenced;
   for (const auto& [id, node] : graph.poses) referenced.insert(id);
-  for (RobotId r : graph.Robots()) {
-    const GlobalPoseId first = graph.PosesOf(r).front();
-    own.poses[first] = graph.poses.at(first);
-  }
+  for (RobotId r : graph.Robots()) own.poses[graph.PosesOf(r).front()] = PoseNode{};
   for (const Measurement& m : graph.measurements)
     if (m.known_inlier && !m.IsInterRobot()) own.measurements.push_back(m);
   // Poses not reached from their robot's first pose are rooted at identity by the chaining.
@@ -60,7 +57,8 @@ std::string RobustInitReport::Describe() const {
     if (i) os << ", ";
     os << "robot " << r.robot.value();
     if (i == 0) os << " (reference)";
-    else if (r.aligned) os << ": " << r.inliers << "/" << r.candidates;
+    else if (r.aligned)
+      os << ": " << r.inliers << "/" << r.candidates << " (" << r.independent << " independent)";
     else os << ": not aligned (" << r.inliers << "/" << r.candidates << ")";
   }
   return os.str();
@@ -79,65 +77,118 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
   std::map<RobotId, Pose3> T_world_local;  // aligned robots
   // The reference robot keeps its own frame: the one with a fixed pose, else the smallest id.
   const RobotId reference = graph->fixed.empty() ? robots.front() : graph->fixed.begin()->robot;
-  T_world_local[reference] = Pose3();
-  rep.robots.push_back({reference, 0, 0, true});
+  // ...so its first pose keeps its value in the graph.
+  T_world_local[reference] = graph->pose(graph->PosesOf(reference).front());
+  rep.robots.push_back({reference, 0, 0, true, 0});
   if (graph->fixed.size() > 1)
     Log().debug("robust init: {} fixed poses; robot {} is the reference", graph->fixed.size(),
                 reference.value());
 
   PoseAveragingOptions avg;
-  avg.kernel = RobustKernel::kTls;
+  avg.kernel = options.alignment == FrameAlignment::kAveraging ? RobustKernel::kTls
+                                                                 : RobustKernel::kNone;
   avg.noise_bound_probability = options.noise_bound_probability;
+  std::map<GlobalPoseId, int64_t> order;  // index of each pose along its robot's trajectory
+  for (RobotId r : robots) {
+    int64_t i = 0;
+    for (const GlobalPoseId& id : graph->PosesOf(r)) order[id] = i++;
+  }
   std::set<RobotId> pending(robots.begin(), robots.end());
   pending.erase(reference);
-  while (!pending.empty()) {
-    RobotId best{};
-    bool found = false;
-    PoseAverage best_avg;
-    size_t best_candidates = 0;
-    for (RobotId r : pending) {
-      std::vector<Pose3> candidates;
-      std::vector<Matrix6d> information;
-      for (const Measurement& m : graph->measurements) {
-        if (!m.IsInterRobot()) continue;
-        const bool mine_is_from = m.from.robot == r;
-        if (!mine_is_from && m.to.robot != r) continue;
-        const GlobalPoseId& mine = mine_is_from ? m.from : m.to;
-        const GlobalPoseId& other = mine_is_from ? m.to : m.from;
-        auto aligned = T_world_local.find(other.robot);
-        if (aligned == T_world_local.end()) continue;
-        const Pose3 T_world_other = aligned->second * local.at(other);
-        const Pose3& T_local_mine = local.at(mine);
-        const Pose3 T0 = FrameCandidate(m, mine_is_from, T_world_other, T_local_mine);
-        Matrix6d info;
-        // The drift of both robots' odometry up to the poses involved.
-        if (!FrameCandidateInformation(m, mine_is_from, T_world_other, T_local_mine,
-                                       path_length.at(mine) + path_length.at(other),
-                                       Drift(options), T0, &info))
-          continue;
-        candidates.push_back(T0);
-        information.push_back(info);
-      }
-      if (candidates.empty()) continue;
-      CHORUS_ASSIGN_OR_RETURN(PoseAverage a, AveragePoses(candidates, information, avg));
-      if (!found || a.inliers.size() > best_avg.inliers.size()) {
-        found = true;
-        best = r;
-        best_avg = std::move(a);
-        best_candidates = candidates.size();
-      }
+  // The frame of robot r from its loop closures with the robots in `frames`.
+  struct Estimate {
+    PoseAverage average;
+    size_t candidates = 0;
+    size_t support = 0;  // what ranks the robots and must reach min_inliers
+  };
+  auto estimate = [&](RobotId r, const std::map<RobotId, Pose3>& frames) -> Result<Estimate> {
+    std::vector<Pose3> candidates;
+    std::vector<Matrix6d> information;
+    std::vector<ConsensusCandidate> consensus;
+    for (const Measurement& m : graph->measurements) {
+      if (!m.IsInterRobot()) continue;
+      const bool mine_is_from = m.from.robot == r;
+      if (!mine_is_from && m.to.robot != r) continue;
+      const GlobalPoseId& mine = mine_is_from ? m.from : m.to;
+      const GlobalPoseId& other = mine_is_from ? m.to : m.from;
+      auto aligned = frames.find(other.robot);
+      if (aligned == frames.end()) continue;
+      const Pose3 T_world_other = aligned->second * local.at(other);
+      const Pose3& T_local_mine = local.at(mine);
+      const Pose3 T0 = FrameCandidate(m, mine_is_from, T_world_other, T_local_mine);
+      Matrix6d info;
+      // The drift of both robots' odometry up to the poses involved.
+      if (!FrameCandidateInformation(m, mine_is_from, T_world_other, T_local_mine,
+                                     path_length.at(mine) + path_length.at(other),
+                                     Drift(options), T0, &info))
+        continue;
+      candidates.push_back(T0);
+      information.push_back(info);
+      consensus.push_back({T0, T_local_mine, path_length.at(mine), order.at(mine)});
     }
-    if (!found || static_cast<int>(best_avg.inliers.size()) < options.min_inliers) break;
-    Pose3 T = best_avg.T;
+    if (candidates.empty()) return Estimate{};
+    PoseAverage a;
+    size_t support = 0;
+    if (options.alignment == FrameAlignment::kAveraging) {
+      CHORUS_ASSIGN_OR_RETURN(a, AveragePoses(candidates, information, avg));
+      support = a.inliers.size();
+    } else {
+      // The largest pairwise-consistent set, then the least-squares average of its members.
+      const std::vector<size_t> set =
+          LargestConsistentSet(consensus, Drift(options), options.min_separation_poses);
+      std::vector<Pose3> c;
+      std::vector<Matrix6d> w;
+      for (size_t k : set) {
+        c.push_back(candidates[k]);
+        w.push_back(information[k]);
+      }
+      std::vector<int64_t> index;
+      for (const ConsensusCandidate& cc : consensus) index.push_back(cc.pose_index);
+      CHORUS_ASSIGN_OR_RETURN(a, AveragePoses(c, w, avg));
+      a.inliers = set;
+      support = IndependentCount(set, index, options.min_separation_poses);
+    }
+    Estimate e;
+    e.average = std::move(a);
+    e.candidates = candidates.size();
+    e.support = support;
+    return e;
+  };
+  auto accept = [&](RobotId r, const Estimate& e) {
+    Pose3 T = e.average.T;
     if (graph->planar) T = Pose3::FromXYYaw(T.t.x(), T.t.y(), T.Yaw());
-    T_world_local[best] = T;
-    rep.robots.push_back({best, best_candidates, best_avg.inliers.size(), true});
-    rep.num_rejected_candidates += best_candidates - best_avg.inliers.size();
-    pending.erase(best);
+    T_world_local[r] = T;
+    rep.robots.push_back({r, e.candidates, e.average.inliers.size(), true, e.support});
+    rep.num_rejected_candidates += e.candidates - e.average.inliers.size();
+    pending.erase(r);
+  };
+  while (!pending.empty()) {
+    // kWaves: every pending robot against the robots aligned in earlier waves (what the
+    // distributed back-end's stage 1 does when the whole team is connected); kGreedy: only
+    // the best supported robot, against every robot aligned so far.
+    const std::map<RobotId, Pose3> frames = T_world_local;
+    std::vector<std::pair<RobotId, Estimate>> ok;
+    for (RobotId r : pending) {
+      CHORUS_ASSIGN_OR_RETURN(Estimate e, estimate(r, frames));
+      if (e.candidates == 0 || static_cast<int>(e.support) < options.min_inliers) continue;
+      ok.emplace_back(r, std::move(e));
+    }
+    if (ok.empty()) break;
+    if (options.order == AlignmentOrder::kWaves) {
+      for (const auto& [r, e] : ok) accept(r, e);
+      continue;
+    }
+    size_t best = 0;
+    for (size_t i = 1; i < ok.size(); ++i)
+      if (ok[i].second.support > ok[best].second.support ||
+          (ok[i].second.support == ok[best].second.support &&
+           ok[i].second.average.inliers.size() > ok[best].second.average.inliers.size()))
+        best = i;
+    accept(ok[best].first, ok[best].second);
   }
   for (RobotId r : pending) {
-    rep.robots.push_back({r, 0, 0, false});
-    T_world_local[r] = Pose3();
+    rep.robots.push_back({r, 0, 0, false, 0});
+    T_world_local[r] = graph->pose(graph->PosesOf(r).front());  // stays in its own frame
   }
   for (auto& [id, node] : graph->poses) node.T_world_body = T_world_local.at(id.robot) * local.at(id);
 
@@ -148,27 +199,10 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
     const Measurement& m = graph->measurements[k];
     if (m.known_inlier) continue;
     if (pending.count(m.from.robot) || pending.count(m.to.robot)) continue;
-    const double s_from = path_length.at(m.from), s_to = path_length.at(m.to);
-    double s, lever;
-    if (m.IsInterRobot()) {
-      s = s_from + s_to;
-      lever = std::max(local.at(m.from).t.norm(), local.at(m.to).t.norm());
-    } else {
-      s = std::abs(s_from - s_to);
-      lever = (local.at(m.from).t - local.at(m.to).t).norm();
-    }
-    const FrameDriftModel drift = Drift(options);
-    const double sigma_r = drift.SigmaRotation(s);
-    const double sigma_t = drift.SigmaTranslation(s, lever);
-    const Eigen::LDLT<Matrix6d> info_ldlt(m.information);
-    if (info_ldlt.info() != Eigen::Success) continue;
-    Matrix6d cov = info_ldlt.solve(Matrix6d::Identity());
-    cov.topLeftCorner<3, 3>() += sigma_t * sigma_t * Eigen::Matrix3d::Identity();
-    cov.bottomRightCorner<3, 3>() += sigma_r * sigma_r * Eigen::Matrix3d::Identity();
-    const Vector6d e =
-        Between(m.T_from_to, graph->pose(m.from).Inverse() * graph->pose(m.to));
-    const double r2 = e.dot(Eigen::LDLT<Matrix6d>(0.5 * (cov + cov.transpose())).solve(e));
-    if (!(r2 <= gate)) {
+    const double r2 = DriftGateSquaredResidual(
+        m, graph->pose(m.from), graph->pose(m.to), {path_length.at(m.from), local.at(m.from).t},
+        {path_length.at(m.to), local.at(m.to).t}, Drift(options));
+    if (r2 > gate) {
       rep.consistent[k] = false;
       ++rep.num_inconsistent;
     }

@@ -3,11 +3,13 @@
 //
 // Each robot's poses are its own odometry (its intra-robot known inliers chained from its
 // first pose), so only the transform of each robot's frame into the global frame is unknown;
-// it is found as Kimera-Multi does (the "initial reference frame alignment" its centralized
-// baseline shares with the distributed back-end): every inter-robot loop closure between a
-// robot and a robot already in the global frame gives one candidate transform, and robust
-// pose averaging (GNC-TLS, pose_averaging.h) over them picks the ones that agree. Robots are
-// added greedily, each time the one with the most agreeing candidates; the first robot is the
+// it is found as the distributed back-end's stage 1 finds it (the "initial reference frame
+// alignment" Kimera-Multi's centralized baseline shares with the distributed back-end): every
+// inter-robot loop closure between a robot and a robot already in the global frame gives one
+// candidate transform, and the largest pairwise-consistent set (frame_consensus.h; or, with
+// FrameAlignment::kAveraging, GNC-TLS pose averaging as in the paper) picks the ones that
+// agree. Robots are added greedily, each time the one with the most independent agreeing
+// candidates; the first robot is the
 // one holding a fixed pose (else the smallest robot id). Loop closures play no other part, so
 // outliers among them cannot bend the initial trajectories. Every loop closure is then tested
 // against the initial estimate with the same drift model (inter-robot: the drift of both robots
@@ -29,6 +31,7 @@ struct RobustInitReport {
     size_t candidates = 0;
     size_t inliers = 0;
     bool aligned = false;  // false: left in its own odometry frame (too few inliers)
+    size_t independent = 0;  // inliers at distinct places (FrameAlignment::kConsensus)
   };
   std::vector<Robot> robots;
   // Candidates the frame averaging rejected, over all robots aligned.

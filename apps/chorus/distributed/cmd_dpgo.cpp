@@ -123,7 +123,7 @@ int Run(const Args& a) {
     so.robust = run.backend.robust;
     so.gnc = run.backend.gnc;
     std::string init = a.reference_init.empty()
-                           ? (so.robust == RobustKernel::kNone ? "chordal" : "odometry")
+                           ? (so.robust == RobustKernel::kNone ? "chordal" : "robust")
                            : a.reference_init;
     if (!FromString(init, &so.init)) return Fail(cmd, "--reference-init: unknown method " + init);
     Timer t;
@@ -134,6 +134,7 @@ int Run(const Args& a) {
     j["reference"] = {{"init", init},
                       {"time_s", central_time_s},
                       {"final_cost", central->summary.final_cost},
+                      {"final_robust_cost", central->summary.final_robust_cost},
                       {"inliers", central->summary.num_inliers},
                       {"lm_iterations", central->summary.lm_iterations},
                       {"gnc_iterations", central->summary.gnc_iterations}};
@@ -292,8 +293,8 @@ std::function<int()> Setup(CLI::App& sub) {
   sub.add_option("--start", a->start, "with --init global: file | odometry | chordal poses")
       ->capture_default_str();
   sub.add_option("--reference-init", a->reference_init,
-                 "init of the centralized reference: odometry | chordal | file "
-                 "(default odometry when robust, chordal otherwise)");
+                 "init of the centralized reference: robust | odometry | chordal | file "
+                 "(default robust when robust, chordal otherwise; as chorus optimize)");
   sub.add_flag("--no-reference", a->no_reference, "skip the centralized reference solve");
   sub.add_option("--gt", a->gt, "ground truth (TUM, robot<K>.tum dir, or g2o) for the ATE");
   sub.add_option("--latency", a->latency_s, "message delivery delay [s]")->capture_default_str();

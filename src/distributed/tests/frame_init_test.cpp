@@ -62,7 +62,7 @@ TEST(FrameInit, ConsensusBeatsAConsistentAliasingGroup) {
     s.AddLoop(i, s.T_true * off, rng);
   }
   FrameInitOptions o;
-  auto est = EstimateFrame(kSelf, s.graph, s.neighbours, o);
+  auto est = EstimateFrame(kSelf, s.graph, s.neighbours, {}, o);
   ASSERT_TRUE(est.ok()) << est.status().ToString();
   EXPECT_TRUE(est->accepted) << est->message;
   EXPECT_EQ(est->candidates, 16u);
@@ -78,13 +78,13 @@ TEST(FrameInit, AnAliasingGroupAloneIsNotEnoughEvidence) {
   for (int i = 40; i < 47; ++i) s.AddLoop(i, wrong, rng);  // 7 loops over 6 poses
   s.AddLoop(90, s.T_true, rng);                            // and one true one
   FrameInitOptions o;
-  auto est = EstimateFrame(kSelf, s.graph, s.neighbours, o);
+  auto est = EstimateFrame(kSelf, s.graph, s.neighbours, {}, o);
   ASSERT_TRUE(est.ok());
   EXPECT_FALSE(est->accepted) << est->message;  // 40 and 45: 2 independent < min_inliers = 3
   EXPECT_EQ(est->inliers, 7u);
   // With the separation rule off, the same group would be taken for 7 pieces of evidence.
   o.min_separation_poses = 0;
-  auto naive = EstimateFrame(kSelf, s.graph, s.neighbours, o);
+  auto naive = EstimateFrame(kSelf, s.graph, s.neighbours, {}, o);
   ASSERT_TRUE(naive.ok());
   EXPECT_TRUE(naive->accepted);
   EXPECT_GT((naive->T_world_local.t - s.T_true.t).norm(), 10.0);
@@ -92,7 +92,7 @@ TEST(FrameInit, AnAliasingGroupAloneIsNotEnoughEvidence) {
 
 TEST(FrameInit, NoCandidatesIsReportedNotAccepted) {
   Scene s;
-  auto est = EstimateFrame(kSelf, s.graph, s.neighbours, FrameInitOptions{});
+  auto est = EstimateFrame(kSelf, s.graph, s.neighbours, {}, FrameInitOptions{});
   ASSERT_TRUE(est.ok());
   EXPECT_FALSE(est->accepted);
   EXPECT_EQ(est->candidates, 0u);

@@ -22,6 +22,7 @@
 
 #include "chorus/geometry/pose.h"
 #include "chorus/graph/ids.h"
+#include "chorus/solver/frame_consensus.h"
 
 namespace chorus::distributed {
 
@@ -47,6 +48,9 @@ struct PublicPosesMsg {
   uint64_t round_id = 0;  // 0: periodic broadcast outside rounds
   bool in_global_frame = false;
   std::vector<std::pair<GlobalPoseId, Pose3>> poses;  // poses the receiver's loop closures touch
+  // Empty, or one per pose: its odometry path length and position in the sender's odometry
+  // frame (what the receiver's frame initialization and drift gate need).
+  std::vector<PoseOdometry> odometry;
 };
 
 struct RoundProposalMsg {
@@ -87,7 +91,8 @@ struct GncReport {
   uint32_t non_binary = 0;  // of those, weights strictly between tolerance and 1 - tolerance
   uint32_t changed = 0;     // of those, inlier decisions (w > 0.5) changed by the last update
   uint32_t inliers = 0;     // of those, weight > 0.5
-  double max_r2 = 0.0;      // largest r^T Omega r among them
+  double max_r2 = 0.0;      // largest r^T Omega r among them, those held out excluded
+  uint32_t held_out = 0;    // of those, held at weight 0 by the drift gate (until mu >= 1)
 };
 
 struct ReportMsg {

@@ -10,18 +10,12 @@
 
 namespace chorus::distributed {
 
-// How stage 1 picks the inlier candidates among the frame transforms its loop closures imply.
-enum class FrameInitMethod {
-  // Pairwise consistency, then the largest consistent set (an exhaustive hypothesise-and-verify
-  // over the candidates): candidates j and k agree when they map the pose of j to the same
-  // place and orientation within the drift of the odometry *between* the two poses. Immune to
-  // a mutually consistent group of outliers (perceptual aliasing) as long as the true loop
-  // closures outnumber it, and tight for loop closures close along the path.
-  kConsensus,
-  // GNC-TLS averaging of the candidates with their uncertainty from the robot's first pose
-  // (the paper's method).
-  kAveraging,
-};
+// How stage 1 picks the inlier candidates among the frame transforms its loop closures imply
+// (solver/frame_candidate.h): kConsensus (default; the largest set of candidates that agree
+// pairwise within the drift of the odometry *between* their poses, frame_consensus.h), or
+// kAveraging (GNC-TLS averaging, the paper's method). The centralized robust initialization
+// uses the same choice and code.
+using FrameInitMethod = FrameAlignment;
 
 struct FrameInitOptions {
   FrameInitMethod method = FrameInitMethod::kConsensus;
@@ -74,6 +68,13 @@ struct BackendOptions {
   // solver does. Off: GNC starts at the initial estimate (sensible when stage 1 aligned the
   // robots' odometry, which is far more accurate than a least-squares fit to outliers).
   bool initial_least_squares = false;
+  // Drift gate (as the centralized solver's robust initialization): at the start of a round the
+  // owner of each loop closure tests it against the round's initial estimate, with the
+  // frame_init drift model (inter-robot: the drift of both robots from their first poses; intra-
+  // robot: the drift along the path between the two poses). Those beyond this chi-square
+  // probability (6 dof) keep weight 0 until the GNC surrogate is TLS-like (mu >= 1).
+  bool drift_gate = true;
+  double drift_gate_probability = 0.999;
   // Iterations per round at most (the round then ends with stop reason kIterationLimit).
   int max_iterations_per_round = 1000;
   // Each robot eliminates its private poses (not shared with another robot's factors) whose
@@ -90,6 +91,10 @@ struct BackendOptions {
   // A member that has not answered the leader for this long is dropped at the round boundary:
   // the round ends (stop reason kPeerLost) and the next one starts without it.
   double peer_timeout_s = 5.0;
+  // A leader waits up to this long after a robot became reachable for it to join the global
+  // frame (stage 1) before starting a round without it, so that a team that meets forms one
+  // cluster at once instead of optimizing one robot after another. 0: never wait.
+  double frame_init_wait_s = 3.0;
   // Period of status and public-pose broadcasts.
   double status_period_s = 1.0;
   // Minimum time between the end of a round and the start of the next.

@@ -9,6 +9,17 @@
 
 namespace chorus {
 
+// How a robot's frame transform is picked among the candidates its loop closures imply.
+enum class FrameAlignment {
+  // The largest pairwise-consistent set of candidates (frame_consensus.h), then their
+  // least-squares average: immune to a mutually consistent group of outliers (perceptual
+  // aliasing) as long as the true loop closures outnumber it.
+  kConsensus,
+  // GNC-TLS averaging of the candidates with their uncertainty from the robots' first poses
+  // (Kimera-Multi's method).
+  kAveraging,
+};
+
 // Odometry drift that inflates a candidate's uncertainty, as a function of the path length s
 // behind it:
 //   sigma_r = rotation_floor_rad + rotation_drift_rad_per_m * s,

@@ -25,6 +25,7 @@
 
 #include "chorus/common/status.h"
 #include "chorus/graph/pose_graph.h"
+#include "chorus/solver/frame_candidate.h"
 #include "chorus/solver/robust_kernel.h"
 
 namespace chorus {
@@ -111,10 +112,26 @@ struct GncOptions {
 // s the sum of both robots' odometry path lengths from their first poses to the two poses,
 // t_local the robot's pose in its own frame. The defaults are those of the distributed
 // back-end's frame initialization (a VIO drifts 1-2% of the distance travelled).
+// In which order InitMethod::kRobust aligns the robots.
+enum class AlignmentOrder {
+  // In waves: every robot not yet aligned against the robots aligned in earlier waves, all
+  // those with enough support at once. This is what the distributed back-end's stage 1 does
+  // when the whole team is connected, so both start from the same estimate.
+  kWaves,
+  // One robot at a time, the one with the most support against every robot aligned so far.
+  kGreedy,
+};
+
 struct RobustInitOptions {
-  // A robot is aligned when GNC-TLS averaging finds at least this many agreeing candidates
-  // (Kimera-Multi: 3); otherwise it stays in its own frame.
+  FrameAlignment alignment = FrameAlignment::kConsensus;
+  AlignmentOrder order = AlignmentOrder::kWaves;
+  // A robot is aligned when at least this many agreeing candidates are found (Kimera-Multi: 3;
+  // kConsensus counts independent ones, see min_separation_poses); otherwise it stays in its
+  // own frame.
   int min_inliers = 3;
+  // kConsensus: agreeing candidates count as independent evidence only when their own poses
+  // are at least this many poses apart along the robot's trajectory.
+  int min_separation_poses = 5;
   // Inlier bound of the averaging as a chi-square probability (6 dof).
   double noise_bound_probability = 0.99;
   double translation_floor_m = 0.5;
