@@ -207,46 +207,50 @@ TEST(FrontendAgent, RestartFromStoredLoopClosuresNeitherLosesNorDuplicates) {
   link.max_delay_s = 1.5;
   link.lose_reliable = true;
   Harness h(MakeAgents(m, o), link, 13);
-  size_t longest = 0;
-  for (const auto& r : m.robots) longest = std::max(longest, r.size());
-  double t = 0;
-  size_t restarts = 0;
-  for (size_t k = 0; k < longest; ++k) {
-    for (size_t r = 0; r < m.robots.size(); ++r) {
-      if (k < m.robots[r].size()) h.AddKeyframe(r, m.robots[r][k], t);
+  std::vector<size_t> added(m.robots.size(), 0);
+  // Kills robot r and restarts it from what it stored: the loop closures it took (persisted
+  // before the envelopes of the same step were sent), the acks it had seen, its keyframes.
+  auto restart = [&](size_t r, double t) {
+    const std::set<LoopClosureId> acked = h.agent(r).AckedLoopClosures();
+    Result<FrontendAgent> fresh =
+        FrontendAgent::Create(RobotId(static_cast<uint32_t>(r)), m.vocabulary, o);
+    ASSERT_TRUE(fresh.ok());
+    for (const LoopClosure& lc : h.received(r)) {
+      ASSERT_TRUE(fresh->RestoreLoopClosure(lc, acked.count(lc.id) > 0).ok());
     }
-    for (int s = 0; s < 5; ++s) h.Step(t += 0.1);
-    // Kill robots 0 and 1 (verifier and receiver) mid-mission, restart from what they stored.
-    if (k == 15 || k == 22) {
-      for (size_t r : {size_t{0}, size_t{1}}) {
-        const std::set<LoopClosureId> acked = h.agent(r).AckedLoopClosures();
-        Result<FrontendAgent> fresh = FrontendAgent::Create(RobotId(static_cast<uint32_t>(r)),
-                                                            m.vocabulary, o);
-        ASSERT_TRUE(fresh.ok());
-        for (const LoopClosure& lc : h.received(r)) {
-          ASSERT_TRUE(fresh->RestoreLoopClosure(lc, acked.count(lc.id) > 0).ok());
-        }
-        for (size_t j = 0; j <= k && j < m.robots[r].size(); ++j) {
-          ASSERT_TRUE(fresh->AddKeyframe(m.robots[r][j].keyframe, m.robots[r][j].T_world_body, t)
-                          .ok());
-        }
-        if (!h.received(r).empty()) {  // restoring one twice is an error
-          EXPECT_FALSE(fresh->RestoreLoopClosure(h.received(r)[0], true).ok());
-        }
-        EXPECT_FALSE(fresh->RestoreLoopClosure(LoopClosure{}, true).ok());  // a self-loop
-        h.Restart(r, std::move(fresh).value());
-        ++restarts;
+    for (size_t j = 0; j < added[r]; ++j) {
+      ASSERT_TRUE(fresh->AddKeyframe(m.robots[r][j].keyframe, m.robots[r][j].T_world_body, t).ok());
+    }
+    if (!h.received(r).empty()) {  // restoring one twice is an error
+      EXPECT_FALSE(fresh->RestoreLoopClosure(h.received(r)[0], true).ok());
+    }
+    EXPECT_FALSE(fresh->RestoreLoopClosure(LoopClosure{}, true).ok());  // a self-loop
+    h.Restart(r, std::move(fresh).value());
+  };
+  bool verifier_restarted = false, receiver_restarted = false;
+  size_t unacked_at_restart = 0;
+  double t = 0;
+  for (int step = 0; step < 3000; ++step) {
+    if (step % 5 == 0) {
+      for (size_t r = 0; r < m.robots.size(); ++r) {
+        if (added[r] < m.robots[r].size()) h.AddKeyframe(r, m.robots[r][added[r]++], t);
       }
     }
-  }
-  h.SetDisconnections(false);
-  for (double end = t + 200; t < end;) {
     h.Step(t += 0.1);
-    bool idle = true;
-    for (size_t r = 0; r < h.size(); ++r) idle = idle && h.agent(r).stats().Idle();
-    if (idle && t > end - 170) break;
+    // The verifier dies with a loop closure not yet acknowledged; the receiver after it got one.
+    if (!verifier_restarted && h.agent(0).stats().unacked_loop_closures > 0) {
+      unacked_at_restart = h.agent(0).stats().unacked_loop_closures;
+      restart(0, t);
+      verifier_restarted = true;
+    } else if (verifier_restarted && !receiver_restarted && h.received(1).size() >= 2) {
+      restart(1, t);
+      receiver_restarted = true;
+    }
+    if (step > 600) h.SetDisconnections(false);
   }
-  EXPECT_EQ(restarts, 4u);
+  EXPECT_TRUE(verifier_restarted);
+  EXPECT_TRUE(receiver_restarted);
+  EXPECT_GT(unacked_at_restart, 0u);
   size_t inter = 0, intra = 0;
   CheckLoopClosures(h, m, &inter, &intra);
   EXPECT_GE(inter, 3u);

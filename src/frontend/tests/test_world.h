@@ -221,8 +221,12 @@ class Harness {
     Collect(robot, now_s);
   }
 
-  // Replaces robot i's agent (a restarted process); messages in flight stay in flight.
-  void Restart(size_t i, FrontendAgent agent) { agents_[i] = std::move(agent); }
+  // Replaces robot i's agent (a restarted process). Messages it sent that are still in flight
+  // die with it (nothing guarantees them), messages to it stay in flight.
+  void Restart(size_t i, FrontendAgent agent) {
+    agents_[i] = std::move(agent);
+    std::erase_if(flight_, [&](const InFlight& f) { return f.envelope.from.value() == i; });
+  }
 
   uint64_t lost = 0, duplicated = 0, delivered = 0;
   uint64_t handle_errors = 0;
