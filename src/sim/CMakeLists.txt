@@ -8,3 +8,7 @@ chorus_add_library(sim
 chorus_add_test(test_sim
   SOURCES tests/world_test.cpp tests/simulator_test.cpp tests/mission_io_test.cpp
   DEPS chorus::sim chorus::eval)
+
+chorus_add_test(test_sim_keyframes
+  SOURCES tests/keyframe_sim_test.cpp tests/keyframe_stream_test.cpp tests/keyframe_pr_test.cpp
+  DEPS chorus::sim chorus::vision)

@@ -105,10 +105,10 @@ Result<SimPlaceRecognitionReport> CheckPlaceRecognition(const KeyframeMission& m
     rep.queries_with_opposite_revisit += opposite;
     const std::vector<vision::PlaceCandidate> candidates =
         recognizer.Query(query.keyframe.id, query.keyframe.bow, &previous.keyframe.bow);
-    if (!candidates.empty()) ++rep.queries_with_bow_match;
-    for (const vision::PlaceCandidate& c : candidates) {
+    rep.bow_candidates += candidates.size();
+    if (!candidates.empty()) {
       ++rep.bow_matches;
-      const Relation rel = Relate(query, rb.keyframes[c.id.pose.value()], options);
+      const Relation rel = Relate(query, rb.keyframes[candidates.front().id.pose.value()], options);
       rep.bow_matches_true_place += rel == Relation::kSamePlace;
       rep.bow_matches_opposite += rel == Relation::kOpposite;
     }
@@ -155,6 +155,7 @@ Result<SimPlaceRecognitionReport> CheckPlaceRecognition(const KeyframeMission& m
     }
     rep.verified_opposite +=
         Relate(query, rb.keyframes[best->match.pose.value()], options) == Relation::kOpposite;
+    rep.verified_true_place += best->true_place;
     rep.loop_closures.push_back(*best);
   }
   rep.inlier_fraction = rep.verified ? double(rep.inliers) / double(rep.verified) : 0.0;

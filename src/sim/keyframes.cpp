@@ -35,13 +35,17 @@ KeyframeSimOptions KeyframeSimOptions::FromPreset(Preset preset) {
                                 .wall_height_m = 3.0,
                                 .indoor = true,
                                 .density_per_m2 = 6.0,
-                                .aliasing_fraction = 0.6};
+                                .aliasing_fraction = 0.9,
+                                .copy_position_sigma_m = 0.01,
+                                .copy_replace_fraction = 0.05};
   // Streets between buildings (Campus-Outdoor): wide, facades, mostly distinctive.
   const SurfaceOptions street{.half_width_m = 5.0,
                               .wall_height_m = 8.0,
                               .indoor = false,
                               .density_per_m2 = 3.0,
-                              .aliasing_fraction = 0.1};
+                              .aliasing_fraction = 0.5,
+                              .copy_position_sigma_m = 0.08,
+                              .copy_replace_fraction = 0.3};
   switch (preset) {
     case Preset::kTunnels:
       o.landmarks.upper = corridor;

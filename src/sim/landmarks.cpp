@@ -24,6 +24,10 @@ bool SurfaceOptions::IsValid(std::string* why) const {
     return fail("density_per_m2 must be in (0, 100]");
   if (!(aliasing_fraction >= 0.0 && aliasing_fraction <= 1.0))
     return fail("aliasing_fraction must be in [0, 1]");
+  if (!(copy_position_sigma_m >= 0.0 && copy_position_sigma_m <= 10.0))
+    return fail("copy_position_sigma_m must be in [0, 10]");
+  if (!(copy_replace_fraction >= 0.0 && copy_replace_fraction <= 1.0))
+    return fail("copy_replace_fraction must be in [0, 1]");
   return true;
 }
 
@@ -42,12 +46,8 @@ bool LandmarkWorldOptions::IsValid(std::string* why) const {
   if (prototypes < 1 || prototypes > 1000) return fail("prototypes must be in [1, 1000]");
   if (!(tile_length_m > 0.0 && tile_length_m <= 1000.0))
     return fail("tile_length_m must be in (0, 1000]");
-  if (!(copy_position_sigma_m >= 0.0 && copy_position_sigma_m <= 10.0))
-    return fail("copy_position_sigma_m must be in [0, 10]");
   if (copy_max_flipped_bits < 0 || copy_max_flipped_bits > 256)
     return fail("copy_max_flipped_bits must be in [0, 256]");
-  if (!(copy_replace_fraction >= 0.0 && copy_replace_fraction <= 1.0))
-    return fail("copy_replace_fraction must be in [0, 1]");
   if (!(junction_clearance_m >= 0.0 && junction_clearance_m <= 100.0))
     return fail("junction_clearance_m must be in [0, 100]");
   return true;
@@ -220,17 +220,17 @@ Result<LandmarkWorld> LandmarkWorld::Build(const StreetNetwork& world,
         const int p = (phase + j) % options.prototypes;
         const double s0 = double(j) * options.tile_length_m;
         for (const LocalLandmark& proto : prototypes[kind][size_t(p)]) {
-          if (unit(rng) < options.copy_replace_fraction) {
+          if (unit(rng) < surface.copy_replace_fraction) {
             local.push_back(ScatterOne(surface, s0, s0 + options.tile_length_m, rng));
             source.push_back(-1);
             continue;
           }
           LocalLandmark l = proto;
-          l.s += s0 + options.copy_position_sigma_m * normal(rng);
+          l.s += s0 + surface.copy_position_sigma_m * normal(rng);
           if (l.surface < 2) {
-            l.h += options.copy_position_sigma_m * normal(rng);
+            l.h += surface.copy_position_sigma_m * normal(rng);
           } else {
-            l.y += options.copy_position_sigma_m * normal(rng);
+            l.y += surface.copy_position_sigma_m * normal(rng);
           }
           FlipBits(&l.descriptor,
                    std::uniform_int_distribution<int>(0, options.copy_max_flipped_bits)(rng), rng);

@@ -61,20 +61,23 @@ struct SimPlaceRecognitionReport {
   // Queries with a true same-direction / opposite-direction revisit among the database keyframes.
   size_t queries_with_revisit = 0;
   size_t queries_with_opposite_revisit = 0;
-  size_t bow_matches = 0;             // candidates passing alpha, over all queries
-  size_t queries_with_bow_match = 0;
-  size_t bow_matches_true_place = 0;  // of bow_matches
-  size_t bow_matches_opposite = 0;    // of bow_matches: opposite-direction revisits
-  size_t verifications = 0;           // candidates verified
-  size_t verified = 0;                // verified loop closures
-  size_t inliers = 0;                 // of verified, by the 10 cm / 10 degree rule
+  // A BoW match: a query whose best candidate passes alpha (one per query, as the paper counts);
+  // classified by where that best candidate truly is.
+  size_t bow_matches = 0;
+  size_t bow_matches_true_place = 0;
+  size_t bow_matches_opposite = 0;  // opposite-direction revisits
+  size_t bow_candidates = 0;        // every candidate passing alpha, over all queries
+  size_t verifications = 0;         // candidates verified
+  size_t verified = 0;              // verified loop closures (at most one per query)
+  size_t verified_true_place = 0;   // of verified: the match is a true same-direction revisit
+  size_t inliers = 0;               // of verified, by the 10 cm / 10 degree rule
   size_t outliers = 0;
-  size_t verified_opposite = 0;       // verified opposite-direction revisits
+  size_t verified_opposite = 0;          // verified opposite-direction revisits
   size_t verified_aliased_outliers = 0;  // outliers between two aliased segments
   double inlier_fraction = 0.0;       // inliers / verified (0 without any)
   std::vector<SimLoopClosureCheck> loop_closures;  // every verified one
   double time_s = 0.0;
-  // "robot 0 -> 1: 412 queries, 96 BoW matches, 40 verified, 9 inliers (22.5 %) in 1.3 s"
+  // "412 queries, 96 BoW matches (30 at true places, 0 opposite-direction), 40 verified, ..."
   std::string BriefReport() const;
 };
 

@@ -46,6 +46,11 @@ struct SurfaceOptions {
   // Fraction of the segments of this kind that are built from prototype tiles, in [0, 1]: the
   // perceptual-aliasing strength.
   double aliasing_fraction = 0.0;
+  // Mutations of a landmark copied from a prototype: position jitter per axis (metres, >= 0) and
+  // the fraction replaced by a fresh random landmark ([0, 1]). Small values: aliased places pass
+  // verification with a wrong pose; large ones: they match in BoW but mostly fail verification.
+  double copy_position_sigma_m = 0.01;
+  double copy_replace_fraction = 0.1;
 
   bool IsValid(std::string* why) const;
 };
@@ -64,12 +69,8 @@ struct LandmarkWorldOptions {
   // Prototype tiles of aliased segments: how many (>= 1) and how long, metres (> 0).
   int prototypes = 3;
   double tile_length_m = 6.0;
-  // Mutations of a copied landmark: position jitter per axis (metres, >= 0), bits flipped
-  // (uniform in [0, max], in [0, 256]), and the fraction replaced by a fresh random landmark
-  // ([0, 1]).
-  double copy_position_sigma_m = 0.01;
-  int copy_max_flipped_bits = 6;
-  double copy_replace_fraction = 0.1;
+  // Bits flipped in a copied landmark's descriptor, uniform in [0, max], in [0, 256].
+  int copy_max_flipped_bits = 3;
   // Landmarks closer than this to an intersection joining other segments are left out (the wall
   // has an opening there), metres (>= 0); scaled by nothing, applied after half_width_m.
   double junction_clearance_m = 0.5;
