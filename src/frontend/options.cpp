@@ -51,6 +51,27 @@ uint64_t FrontendStats::BytesSent() const {
   return b;
 }
 
+std::string FrontendStats::TrafficReport() const {
+  std::ostringstream s;
+  s.setf(std::ios::fixed);
+  s.precision(1);
+  auto list = [&](const char* label, const std::array<MessageCounter, kNumMessageTypes>& c) {
+    s << label << ":";
+    bool any = false;
+    for (size_t i = 0; i < kNumMessageTypes; ++i) {
+      if (c[i].messages == 0) continue;
+      s << (any ? ", " : " ") << MessageName(i) << " " << c[i].messages << " msgs "
+        << c[i].bytes / 1000.0 << " kB";
+      any = true;
+    }
+    if (!any) s << " none";
+  };
+  list("sent", sent);
+  s << "; ";
+  list("received", received);
+  return s.str();
+}
+
 std::string FrontendStats::BriefReport() const {
   std::ostringstream s;
   s << "kf " << keyframes_added << ", bow pub " << bow_published << " rx " << bow_received

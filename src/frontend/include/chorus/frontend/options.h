@@ -121,6 +121,9 @@ struct FrontendStats {
   }
 
   uint64_t BytesSent() const;
+  // "sent: bow 40 msgs 12.1 kB, resend_request 3 msgs 0.2 kB, ...; received: ..." (types with
+  // traffic only).
+  std::string TrafficReport() const;
   // "kf 120, bow rx 80 (missing 0, recovered 12), cand 9, verified 5/9, lc sent 3 acked 3 rx 2"
   std::string BriefReport() const;
 };
