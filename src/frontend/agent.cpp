@@ -50,6 +50,15 @@ const std::map<LoopClosureId, LoopClosure>& FrontendAgent::loop_closures() const
 }
 const Coarsener& FrontendAgent::coarsener() const { return impl_->coarsener; }
 
+std::map<GlobalPoseId, CoarseAnchor> FrontendAgent::PeerAnchors() const {
+  std::map<GlobalPoseId, CoarseAnchor> out;
+  for (const auto& [id, lc] : impl_->loop_closures) {
+    if (lc.measurement.from.robot != impl_->id) out[lc.measurement.from] = lc.from_anchor;
+    if (lc.measurement.to.robot != impl_->id) out[lc.measurement.to] = lc.to_anchor;
+  }
+  return out;
+}
+
 std::vector<Envelope> FrontendAgent::TakeOutbox() { return std::exchange(impl_->outbox, {}); }
 std::vector<LoopClosure> FrontendAgent::TakeLoopClosures() {
   return std::exchange(impl_->fresh, {});
@@ -101,7 +110,8 @@ Status FrontendAgent::AddKeyframe(vision::Keyframe keyframe, const Pose3& T_odom
     d.pending_live.push_back(d.num_published);
     ++d.num_published;
     ++d.stats.bow_published;
-    while (d.published.size() > d.options.max_published_kept) d.published.erase(d.published.begin());
+    while (d.published.size() > d.options.max_published_kept)
+      d.published.erase(d.published.begin());
   }
   const uint64_t pose = keyframe.id.pose.value();
   d.own.emplace(pose, OwnKeyframe{std::move(keyframe), anchor});

@@ -58,7 +58,10 @@ struct UnackedLoopClosure {
 
 struct FrontendAgent::Impl {
   Impl(RobotId id_in, size_t num_words_in, const FrontendOptions& o)
-      : id(id_in), options(o), num_words(num_words_in), own_db(num_words_in, o.place),
+      : id(id_in),
+        options(o),
+        num_words(num_words_in),
+        own_db(num_words_in, o.place),
         coarsener(id_in, o.coarsening) {}
 
   RobotId id;

@@ -151,8 +151,8 @@ void FrontendAgent::Impl::CheckTimeouts(double now_s) {
 }
 
 Status FrontendAgent::Impl::OnKeyframeRequest(RobotId from, const KeyframeRequestMsg& m) {
-  const std::string where = "front-end: keyframe request from robot " +
-                            std::to_string(from.value());
+  const std::string where =
+      "front-end: keyframe request from robot " + std::to_string(from.value());
   if (m.requester != from) return Drop(InvalidArgument(where + ": requester is not the sender"));
   if (m.keyframe.robot != id) return Drop(InvalidArgument(where + ": not a keyframe of ours"));
   KeyframeResponseMsg reply;
@@ -174,8 +174,8 @@ Status FrontendAgent::Impl::OnKeyframeRequest(RobotId from, const KeyframeReques
 
 Status FrontendAgent::Impl::OnKeyframeResponse(RobotId from, const KeyframeResponseMsg& m,
                                                double now_s) {
-  const std::string where = "front-end: keyframe response from robot " +
-                            std::to_string(from.value());
+  const std::string where =
+      "front-end: keyframe response from robot " + std::to_string(from.value());
   if (m.responder != from) return Drop(InvalidArgument(where + ": responder is not the sender"));
   auto it = in_flight.find(m.request_id);
   if (it == in_flight.end()) return Status::Ok();  // late answer to a request asked again
@@ -310,8 +310,8 @@ Status FrontendAgent::Impl::OnLoopClosure(RobotId from, const LoopClosureMsg& m,
 }
 
 Status FrontendAgent::Impl::OnAck(RobotId from, const LoopClosureAckMsg& m) {
-  const std::string where = "front-end: loop-closure ack from robot " +
-                            std::to_string(from.value());
+  const std::string where =
+      "front-end: loop-closure ack from robot " + std::to_string(from.value());
   if (m.acker != from) return Drop(InvalidArgument(where + ": acker is not the sender"));
   if (m.id.verifier != id) return Drop(InvalidArgument(where + ": acks another robot's"));
   auto it = unacked.find(m.id);

@@ -49,7 +49,8 @@ Result<CoarseAnchor> Coarsener::Add(PoseId pose, const Pose3& T_odom_body) {
   }
   CoarseAnchor anchor;
   anchor.node = GlobalPoseId(robot_, PoseId(num_nodes_ - 1));
-  anchor.T_node_keyframe = start_new ? Pose3::Identity() : node_poses_.back().Inverse() * T_odom_body;
+  anchor.T_node_keyframe =
+      start_new ? Pose3::Identity() : node_poses_.back().Inverse() * T_odom_body;
   ++node_sizes_.back();
   anchors_.emplace(pose.value(), anchor);
   return anchor;
@@ -87,8 +88,8 @@ Measurement MapMeasurement(const Measurement& m, const CoarseAnchor& from, const
 std::string CoarseningSummary::BriefReport() const {
   std::ostringstream s;
   s.precision(3);
-  s << keyframes << " keyframes -> " << nodes << " nodes (" << 100.0 * reduction()
-    << "% fewer); " << measurements_in << " measurements: " << measurements_mapped << " mapped, "
+  s << keyframes << " keyframes -> " << nodes << " nodes (" << 100.0 * reduction() << "% fewer); "
+    << measurements_in << " measurements: " << measurements_mapped << " mapped, "
     << measurements_internal << " internal, " << measurements_pending << " pending";
   return s.str();
 }

@@ -324,8 +324,8 @@ Result<Message> DecodeAlternative(size_t type, Parser& p) {
 
 const char* MessageName(size_t type_index) {
   static const char* const kNames[kNumMessageTypes] = {
-      "bow", "resend_request", "keyframe_request", "keyframe_response", "loop_closure",
-      "loop_closure_ack"};
+      "bow",          "resend_request",  "keyframe_request", "keyframe_response",
+      "loop_closure", "loop_closure_ack"};
   return type_index < kNumMessageTypes ? kNames[type_index] : "unknown";
 }
 

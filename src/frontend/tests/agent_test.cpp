@@ -39,8 +39,8 @@ Mission MakeMission(const std::vector<std::vector<int>>& routes, int per_place, 
 std::vector<FrontendAgent> MakeAgents(const Mission& m, const FrontendOptions& o) {
   std::vector<FrontendAgent> agents;
   for (size_t r = 0; r < m.robots.size(); ++r) {
-    Result<FrontendAgent> a = FrontendAgent::Create(RobotId(static_cast<uint32_t>(r)),
-                                                    m.vocabulary, o);
+    Result<FrontendAgent> a =
+        FrontendAgent::Create(RobotId(static_cast<uint32_t>(r)), m.vocabulary, o);
     EXPECT_TRUE(a.ok()) << a.status().ToString();
     agents.push_back(std::move(a).value());
   }
@@ -99,8 +99,8 @@ void CheckLoopClosures(Harness& h, const Mission& m, size_t* inter, size_t* intr
         ++*intra;
         continue;
       }
-      const size_t other = meas.from.robot.value() == r ? meas.to.robot.value()
-                                                        : meas.from.robot.value();
+      const size_t other =
+          meas.from.robot.value() == r ? meas.to.robot.value() : meas.from.robot.value();
       auto it = got[other].find(id);
       ASSERT_NE(it, got[other].end()) << "loop closure missing at robot " << other;
       EXPECT_EQ(it->second.measurement.from, meas.from);
@@ -129,7 +129,9 @@ TEST(FrontendAgent, FindsInterAndIntraRobotLoopClosuresOnAPerfectLink) {
   EXPECT_GE(intra, 1u);  // robot 2 at place 6
   for (size_t r = 0; r < h.size(); ++r) {
     const FrontendStats s = h.agent(r).stats();
-    std::cout << "robot " << r << ": " << s.BriefReport() << " rejected " << s.rejected << " abandoned " << s.candidates_abandoned << " repeated " << s.candidates_repeated << "\n";
+    std::cout << "robot " << r << ": " << s.BriefReport() << " rejected " << s.rejected
+              << " abandoned " << s.candidates_abandoned << " repeated " << s.candidates_repeated
+              << "\n";
     EXPECT_EQ(s.bow_missing, 0u) << s.BriefReport();
     EXPECT_EQ(s.unacked_loop_closures, 0u);
     EXPECT_EQ(s.messages_dropped, 0u) << s.last_drop_reason;
@@ -290,7 +292,8 @@ TEST(FrontendAgent, HostileAndUnexpectedMessagesAreRejectedWithAReason) {
   expect_drop({peer, me, lc}, "unknown here");
   expect_drop({RobotId(2), me, lc}, "verifier is not the sender");
   // Keyframe request for another robot's keyframe; an envelope addressed elsewhere.
-  expect_drop({peer, me, KeyframeRequestMsg{peer, 1, GlobalPoseId(2, 0)}}, "not a keyframe of ours");
+  expect_drop({peer, me, KeyframeRequestMsg{peer, 1, GlobalPoseId(2, 0)}},
+              "not a keyframe of ours");
   expect_drop({peer, RobotId(5), LoopClosureAckMsg{peer, {me, 0}}}, "addressed to another robot");
   // Bytes: truncated and garbage.
   std::vector<uint8_t> bytes = Encode(Message(LoopClosureAckMsg{peer, {me, 0}}));
@@ -336,13 +339,15 @@ TEST(FrontendAgent, OptionsAreValidatedAndQueuesBounded) {
   o.intra_robot = false;
   o.bow_every_n = 1;
   std::vector<FrontendAgent> agents = MakeAgents(m, o);
-  for (const SimKf& k : m.robots[1]) ASSERT_TRUE(agents[1].AddKeyframe(k.keyframe, k.T_world_body, 0).ok());
+  for (const SimKf& k : m.robots[1])
+    ASSERT_TRUE(agents[1].AddKeyframe(k.keyframe, k.T_world_body, 0).ok());
   agents[1].SetReachable({RobotId(0)}, 0);
   agents[1].Tick(0);
   agents[1].Tick(2);
   for (const Envelope& e : agents[1].TakeOutbox()) ASSERT_TRUE(agents[0].Handle(e, 2).ok());
   agents[0].SetReachable({}, 2);
-  for (const SimKf& k : m.robots[0]) ASSERT_TRUE(agents[0].AddKeyframe(k.keyframe, k.T_world_body, 2).ok());
+  for (const SimKf& k : m.robots[0])
+    ASSERT_TRUE(agents[0].AddKeyframe(k.keyframe, k.T_world_body, 2).ok());
   agents[0].Tick(3);
   const FrontendStats s = agents[0].stats();
   EXPECT_EQ(s.candidate_queue, 2u);

@@ -113,14 +113,8 @@ TEST(FrontendSimMission, TunnelsOverALossyLink) {
     g.measurements.push_back(m);
   }
   for (const LoopClosure& lc : h.received(0)) g.measurements.push_back(lc.measurement);
-  std::map<GlobalPoseId, CoarseAnchor> external;
-  for (const LoopClosure& lc : h.received(0)) {
-    external[lc.measurement.from.robot == RobotId(0) ? lc.measurement.to : lc.measurement.from] =
-        lc.measurement.from.robot == RobotId(0) ? lc.to_anchor : lc.from_anchor;
-  }
-  for (auto it = external.begin(); it != external.end();) {
-    it = it->first.robot == RobotId(0) ? external.erase(it) : std::next(it);
-  }
+  const std::map<GlobalPoseId, CoarseAnchor> external = h.agent(0).PeerAnchors();
+  EXPECT_FALSE(external.empty());
   Result<CoarseGraph> c = CoarsenGraph(g, o.coarsening, external);
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   std::printf("coarsening: %s\n", c->summary.BriefReport().c_str());

@@ -145,13 +145,13 @@ class TestWorld {
 // --- harness ---------------------------------------------------------------------------------
 
 struct LinkModel {
-  double loss = 0.0;             // probability that a best-effort message is lost
-  double max_delay_s = 0.3;      // uniform delay (reorders messages)
-  double duplicate = 0.0;        // probability that a delivered message is delivered twice
-  bool lose_reliable = false;    // also lose / duplicate "reliable" topics (no comms guarantee)
-  double mean_up_s = 0;          // > 0: random disconnections, exponential up / down periods
+  double loss = 0.0;           // probability that a best-effort message is lost
+  double max_delay_s = 0.3;    // uniform delay (reorders messages)
+  double duplicate = 0.0;      // probability that a delivered message is delivered twice
+  bool lose_reliable = false;  // also lose / duplicate "reliable" topics (no comms guarantee)
+  double mean_up_s = 0;        // > 0: random disconnections, exponential up / down periods
   double mean_down_s = 10;
-  bool through_bytes = true;     // encode + decode every message (the codec on the path)
+  bool through_bytes = true;  // encode + decode every message (the codec on the path)
 };
 
 class Harness {
@@ -237,9 +237,7 @@ class Harness {
     double due_s;
     bool reliable;
   };
-  size_t Pair(size_t a, size_t b) const {
-    return std::min(a, b) * agents_.size() + std::max(a, b);
-  }
+  size_t Pair(size_t a, size_t b) const { return std::min(a, b) * agents_.size() + std::max(a, b); }
   double Exp(double mean) { return std::exponential_distribution<double>(1.0 / mean)(rng_); }
   double U() { return std::uniform_real_distribution<double>(0, 1)(rng_); }
 

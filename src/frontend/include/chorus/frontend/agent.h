@@ -77,8 +77,7 @@ struct LoopClosure {
 class FrontendAgent {
  public:
   // `num_words`: size of the vocabulary every robot uses (bounds BoW word ids).
-  static Result<FrontendAgent> Create(RobotId id, size_t num_words,
-                                      const FrontendOptions& options);
+  static Result<FrontendAgent> Create(RobotId id, size_t num_words, const FrontendOptions& options);
   // With a vocabulary: keyframes without a BoW vector get one (and a direct index) here.
   static Result<FrontendAgent> Create(RobotId id, std::shared_ptr<const vision::Vocabulary> vocab,
                                       const FrontendOptions& options);
@@ -117,6 +116,9 @@ class FrontendAgent {
   const std::map<LoopClosureId, LoopClosure>& loop_closures() const;
   // Coarse anchors of the own keyframes.
   const Coarsener& coarsener() const;
+  // Coarse anchors of the peers' keyframes that this robot's loop closures touch (the
+  // `external` argument of CoarsenGraph for this robot's keyframe graph).
+  std::map<GlobalPoseId, CoarseAnchor> PeerAnchors() const;
   // Stats (current sizes and missing counts are updated by the call).
   FrontendStats stats() const;
 

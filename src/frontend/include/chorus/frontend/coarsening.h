@@ -43,8 +43,8 @@ struct CoarseningOptions {
 
 // Where a keyframe sits in the coarse graph.
 struct CoarseAnchor {
-  GlobalPoseId node;         // coarse node (robot, node index)
-  Pose3 T_node_keyframe;     // keyframe pose in the node's (anchor keyframe's) frame
+  GlobalPoseId node;      // coarse node (robot, node index)
+  Pose3 T_node_keyframe;  // keyframe pose in the node's (anchor keyframe's) frame
   bool operator==(const CoarseAnchor& o) const;
 };
 

@@ -65,9 +65,9 @@ struct KeyframeResponseMsg {
   RobotId responder;
   uint64_t request_id = 0;
   GlobalPoseId keyframe;
-  bool available = false;              // false: the responder no longer keeps it
-  CoarseAnchor anchor;                 // the keyframe's coarse node (when available)
-  std::vector<uint8_t> keyframe_bytes; // vision::EncodeKeyframe (when available)
+  bool available = false;               // false: the responder no longer keeps it
+  CoarseAnchor anchor;                  // the keyframe's coarse node (when available)
+  std::vector<uint8_t> keyframe_bytes;  // vision::EncodeKeyframe (when available)
 };
 
 // Unique id of a loop closure: the robot that verified it and its counter.

@@ -72,23 +72,23 @@ struct FrontendStats {
   uint64_t keyframes_added = 0;
   uint64_t keyframes_evicted = 0;
   // BoW exchange.
-  uint64_t bow_published = 0;        // own vectors selected for publication (every n_b-th)
-  uint64_t bow_received = 0;         // distinct peer vectors stored
-  uint64_t bow_duplicates = 0;       // peer vectors received again
-  uint64_t bow_recovered = 0;        // distinct peer vectors that came in resend answers
-  uint64_t bow_missing = 0;          // peer vectors known to exist, not received (now)
-  uint64_t bow_unrecoverable = 0;    // peer vectors the owner had evicted before we got them
-  uint64_t bow_refused = 0;          // peer vectors beyond max_peer_vectors
+  uint64_t bow_published = 0;      // own vectors selected for publication (every n_b-th)
+  uint64_t bow_received = 0;       // distinct peer vectors stored
+  uint64_t bow_duplicates = 0;     // peer vectors received again
+  uint64_t bow_recovered = 0;      // distinct peer vectors that came in resend answers
+  uint64_t bow_missing = 0;        // peer vectors known to exist, not received (now)
+  uint64_t bow_unrecoverable = 0;  // peer vectors the owner had evicted before we got them
+  uint64_t bow_refused = 0;        // peer vectors beyond max_peer_vectors
   uint64_t resend_requests_sent = 0;
   uint64_t resend_requests_received = 0;
   uint64_t resend_vectors_sent = 0;
   // Place recognition and verification.
   uint64_t place_queries = 0;
-  uint64_t candidates = 0;            // above alpha
-  uint64_t candidates_queued = 0;     // new pairs entering the queue
-  uint64_t candidates_repeated = 0;   // pairs already queued or verified
-  uint64_t candidates_dropped = 0;    // pushed out of a full queue
-  uint64_t candidates_abandoned = 0;  // keyframe unavailable or no answer after all attempts
+  uint64_t candidates = 0;              // above alpha
+  uint64_t candidates_queued = 0;       // new pairs entering the queue
+  uint64_t candidates_repeated = 0;     // pairs already queued or verified
+  uint64_t candidates_dropped = 0;      // pushed out of a full queue
+  uint64_t candidates_abandoned = 0;    // keyframe unavailable or no answer after all attempts
   uint64_t keyframe_requests_sent = 0;  // including repeats after a timeout
   uint64_t keyframe_request_timeouts = 0;
   uint64_t keyframe_responses_sent = 0;
@@ -99,11 +99,11 @@ struct FrontendStats {
   uint64_t rejected = 0;
   // Loop closures.
   uint64_t loop_closures_intra = 0;
-  uint64_t loop_closures_sent = 0;           // distinct inter-robot ones this robot verified
-  uint64_t loop_closure_transmissions = 0;   // including resends
+  uint64_t loop_closures_sent = 0;          // distinct inter-robot ones this robot verified
+  uint64_t loop_closure_transmissions = 0;  // including resends
   uint64_t loop_closures_acked = 0;
-  uint64_t loop_closures_received = 0;       // distinct, from peers
-  uint64_t loop_closure_duplicates = 0;      // received again (ignored, acked again)
+  uint64_t loop_closures_received = 0;   // distinct, from peers
+  uint64_t loop_closure_duplicates = 0;  // received again (ignored, acked again)
   // Bad or unexpected messages (dropped; last_drop_reason says why).
   uint64_t messages_dropped = 0;
   std::string last_drop_reason;
