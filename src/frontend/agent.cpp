@@ -285,7 +285,16 @@ Status FrontendAgent::Impl::OnBow(RobotId from, const BowVectorsMsg& m, double n
     p.received.insert(v.seq);
     ++stats.bow_received;
     if (m.resend) ++stats.bow_recovered;
-    if (*added == vision::BowDatabase::AddOutcome::kAdded) QueryPeerVector(kf, v.bow, p);
+    if (*added == vision::BowDatabase::AddOutcome::kAdded) {
+      p.poses.insert(v.keyframe.value());
+      QueryPeerVector(kf, v.bow, p);
+      // A later vector that arrived first and had nothing to normalize with is queried now.
+      auto next = p.poses.upper_bound(v.keyframe.value());
+      if (next != p.poses.end() && p.unnormalized.erase(*next)) {
+        const GlobalPoseId later(from, PoseId(*next));
+        QueryPeerVector(later, *p.db.database().Find(later), p);
+      }
+    }
   }
   if (!first_error.ok()) return Drop(InvalidArgument(where + ": " + first_error.message()));
   return Status::Ok();

@@ -35,6 +35,8 @@ struct PeerBow {
   uint64_t first_kept = 0;
   std::set<uint64_t> received;  // seqs
   vision::PlaceRecognizer db;
+  std::set<uint64_t> poses;         // keyframes of the vectors in db
+  std::set<uint64_t> unnormalized;  // queried before any earlier vector had arrived
   // Missing seqs in [first_kept, num_published) and received seqs below first_kept.
   uint64_t Missing() const;
   uint64_t Unrecoverable() const;
@@ -118,7 +120,7 @@ struct FrontendAgent::Impl {
   // agent_verify.cpp
   void Offer(const Candidate& c);
   void QueryOwnKeyframe(const GlobalPoseId& id, const vision::BowVector& bow);
-  void QueryPeerVector(const GlobalPoseId& id, const vision::BowVector& bow, const PeerBow& peer);
+  void QueryPeerVector(const GlobalPoseId& id, const vision::BowVector& bow, PeerBow& peer);
   void Dispatch(double now_s);
   const CachedKeyframe* Cached(const GlobalPoseId& id) const;
   void Cache(vision::Keyframe keyframe, const CoarseAnchor& anchor);

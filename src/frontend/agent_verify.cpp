@@ -62,9 +62,13 @@ void FrontendAgent::Impl::QueryOwnKeyframe(const GlobalPoseId& kf, const vision:
 }
 
 void FrontendAgent::Impl::QueryPeerVector(const GlobalPoseId& kf, const vision::BowVector& bow,
-                                          const PeerBow& peer) {
+                                          PeerBow& peer) {
   const vision::BowVector* previous = PreviousIn(peer.db.database(), kf);
-  if (previous == nullptr) return;
+  if (previous == nullptr) {
+    // Out of order: query again when an earlier vector arrives (it normalizes the score).
+    peer.unnormalized.insert(kf.pose.value());
+    return;
+  }
   ++stats.place_queries;
   std::vector<vision::PlaceCandidate> found = own_db.Query(kf, bow, previous);
   for (size_t i = 0; i < found.size() && i < options.max_candidates_per_query; ++i) {

@@ -316,6 +316,35 @@ TEST(FrontendAgent, HostileAndUnexpectedMessagesAreRejectedWithAReason) {
   EXPECT_FALSE(a.AddKeyframe(m.robots[0][0].keyframe, Pose3::Identity(), 2).ok());
 }
 
+TEST(FrontendAgent, BowVectorsInReverseOrderGiveTheSameCandidates) {
+  const Mission m = MakeMission({{0, 1, 2}, {3, 1, 2}}, 6, 21);
+  FrontendOptions o;
+  o.bow_every_n = 1;
+  o.max_bow_per_message = 1;
+  o.bow_flush_period_s = 0;
+  o.intra_robot = false;
+  std::vector<FrontendAgent> agents = MakeAgents(m, o);
+  agents[1].SetReachable({RobotId(0)}, 0);
+  agents[1].TakeOutbox();
+  for (const SimKf& k : m.robots[1]) {
+    ASSERT_TRUE(agents[1].AddKeyframe(k.keyframe, k.T_world_body, 0).ok());
+  }
+  std::vector<Envelope> bow = agents[1].TakeOutbox();
+  ASSERT_EQ(bow.size(), m.robots[1].size());  // one vector per message
+  auto candidates = [&](bool reverse) {
+    FrontendAgent a = std::move(FrontendAgent::Create(RobotId(0), m.vocabulary, o)).value();
+    for (const SimKf& k : m.robots[0])
+      EXPECT_TRUE(a.AddKeyframe(k.keyframe, k.T_world_body, 0).ok());
+    std::vector<Envelope> order = bow;
+    if (reverse) std::reverse(order.begin(), order.end());
+    for (const Envelope& e : order) EXPECT_TRUE(a.Handle(e, 1).ok());
+    return a.stats().candidates_queued;
+  };
+  const uint64_t forward = candidates(false), backward = candidates(true);
+  EXPECT_GT(forward, 0u);
+  EXPECT_EQ(backward, forward);
+}
+
 TEST(FrontendAgent, OptionsAreValidatedAndQueuesBounded) {
   FrontendOptions o;
   std::string why;
