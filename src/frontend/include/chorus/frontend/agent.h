@@ -37,6 +37,14 @@
 //     (LoopClosureAckMsg). j adds a loop closure the first time it sees its id and acks every
 //     copy, so each loop closure enters both graphs exactly once.
 //
+// A driver (the robot process) runs, every few hundred milliseconds:
+//   agent.SetReachable(robots_reachable_now, now);
+//   for (const comms::Message& m : inbox) agent.HandleBytes(m.origin, m.payload, now);
+//   agent.Tick(now);  // and AddKeyframe(keyframe, T_odom_body, now) as keyframes come
+//   for (LoopClosure& lc : agent.TakeLoopClosures()) { persist(lc); graph.add(lc.measurement); }
+//   for (Envelope& e : agent.TakeOutbox()) publish(TopicOf(e.message), e.to, Encode(e.message));
+// with the three topics of TopicOf (messages.h) declared on the transport.
+//
 // Persistence (the robot's job): store every loop closure from TakeLoopClosures() before sending
 // the envelopes of the same step (the agent acks a loop closure in the step it is received), and
 // the acks seen (stats / AckedLoopClosures). After a restart: RestoreLoopClosure() each stored
