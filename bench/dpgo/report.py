@@ -87,6 +87,30 @@ if k:
     p(f"| distributed / centralized compute | {k['compute_ratio']:.2f}x | 1x | paper: 40-180x |")
     p(f"| bytes exchanged | {mb(k['bytes']):.1f} MB ({k['messages']} messages) | - | |")
     p("")
+    p("Both back-ends start from the same estimate: the centralized robust initialization"
+      " aligns the robots exactly as stage 1 does (consensus of frame candidates, in waves), and"
+      " both hold the loop closures outside the drift gate at weight 0 until mu >= 1.")
+    kn = load("kimera-nochordal.json")
+    if kn:
+        p("The centralized GNC also solves the weighted chordal relaxation before every step"
+          " (`gnc.chordal_each_step`), which the distributed one cannot do. Without it"
+          " (`bench/dpgo/nochordal.yaml`) the two are the same algorithm:")
+        p("")
+        p(f"`{cmd('kimera-nochordal')}`")
+        p("")
+        p("| centralized reference | loop closures kept | TLS objective | RMSE distributed to it |"
+          " identical decisions | reference time |")
+        p("|---|---|---|---|---|---|")
+        for name, j in (("default (chordal steps)", k), ("no chordal steps", kn)):
+            ref = j["reference"]
+            p(f"| {name} | {ref['inliers']} | {ref.get('final_robust_cost', float('nan')):.1f} |"
+              f" {j['rmse_to_reference_m']:.3g} m | {100 * j['decision_agreement']:.2f}% |"
+              f" {ref['time_s']:.2f} s |")
+        p("")
+        p(f"The distributed result ({r['inliers']} loop closures kept) is the second reference's"
+          " answer, whose TLS objective (0.5 sum of min(r2, c2) over loop closures plus the odometry"
+          " terms) is the lower one.")
+        p("")
 
 # 2. Hang.
 h = load("hang.json")

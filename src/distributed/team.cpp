@@ -147,7 +147,9 @@ Result<TeamRunResult> RunTeam(const PoseGraph& team, const TeamRunOptions& optio
       rounds_seen = out.rounds.size();
       return false;
     }
-    return t - quiet_since >= options.settle_s;
+    // Quiet also while a leader may still be waiting for robots to join the global frame.
+    return t - quiet_since >= std::max(options.settle_s, options.backend.frame_init_wait_s +
+                                                             options.backend.status_period_s);
   });
   collect();
   out.estimate = TeamEstimate(team, cptrs);

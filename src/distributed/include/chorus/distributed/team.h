@@ -46,7 +46,8 @@ struct TeamRunOptions {
   std::vector<Outage> outages;
   TeamInit init = TeamInit::kOdometryFrames;
   DriverOptions driver;
-  // Simulated seconds at most, and quiet time (no round running or starting) that ends the run.
+  // Simulated seconds at most, and quiet time (no round running or starting) that ends the run
+  // (at least backend.frame_init_wait_s + backend.status_period_s).
   double max_time_s = 3600.0;
   double settle_s = 3.0;
   // Called as each round ends (in the order they end).
