@@ -80,15 +80,15 @@ double DriftGateSquaredResidual(const Measurement& m, const Pose3& T_from, const
   }
   const double sigma_r = drift.SigmaRotation(s);
   const double sigma_t = drift.SigmaTranslation(s, lever);
-  const Eigen::LDLT<Matrix6d> info_ldlt(m.information);
-  if (info_ldlt.info() != Eigen::Success) return -1.0;
-  Matrix6d cov = info_ldlt.solve(Matrix6d::Identity());
+  const Eigen::LLT<Matrix6d> info_llt(m.information);  // fails unless positive definite
+  if (info_llt.info() != Eigen::Success) return -1.0;
+  Matrix6d cov = info_llt.solve(Matrix6d::Identity());
   cov.topLeftCorner<3, 3>() += sigma_t * sigma_t * Eigen::Matrix3d::Identity();
   cov.bottomRightCorner<3, 3>() += sigma_r * sigma_r * Eigen::Matrix3d::Identity();
-  const Eigen::LDLT<Matrix6d> cov_ldlt(0.5 * (cov + cov.transpose()));
-  if (cov_ldlt.info() != Eigen::Success) return -1.0;
+  const Eigen::LLT<Matrix6d> cov_llt(0.5 * (cov + cov.transpose()));
+  if (cov_llt.info() != Eigen::Success) return -1.0;
   const Vector6d e = Between(m.T_from_to, T_from.Inverse() * T_to);
-  const double r2 = e.dot(cov_ldlt.solve(e));
+  const double r2 = e.dot(cov_llt.solve(e));
   return std::isfinite(r2) ? r2 : -1.0;
 }
 

@@ -123,6 +123,35 @@ TEST(Agent, FrameInitializationThenOptimization) {
   for (size_t k : tp.outliers) EXPECT_LT(est.measurements[k].weight, 0.5) << k;
 }
 
+// From the robots' own odometry frames, stage 1 and the drift-gated distributed GNC reproduce
+// the centralized robust initialization + GNC exactly when the centralized GNC runs the same
+// schedule (no chordal relaxation steps, which the distributed solver cannot take).
+TEST(Agent, FromOdometryFramesMatchesCentralizedRobustInit) {
+  const auto tp = testing::MakeTeamProblem(3, 1.5, 0.4, 4);
+  TeamRunOptions run;
+  auto result = RunTeam(tp.graph, run);
+  ASSERT_TRUE(result.ok()) << result.status().ToString();
+  ASSERT_TRUE(result->not_in_global_frame.empty());
+  // One cluster at once: the leader waited for the others to join the global frame.
+  ASSERT_FALSE(result->rounds.empty());
+  EXPECT_EQ(result->rounds.front().members.size(), 3u);
+  SolverOptions central;
+  central.init = InitMethod::kRobust;
+  central.gnc.chordal_each_step = false;
+  central.gnc.final_chordal_restart = false;
+  const auto c = SolvePoseGraph(tp.graph, central);
+  ASSERT_TRUE(c.ok());
+  size_t same = 0, candidates = 0;
+  for (size_t k = 0; k < tp.graph.measurements.size(); ++k) {
+    if (tp.graph.measurements[k].known_inlier) continue;
+    ++candidates;
+    same += (result->estimate.measurements[k].weight > 0.5) == c->inliers[k];
+  }
+  EXPECT_EQ(same, candidates);
+  EXPECT_LT(MaxPositionError(result->estimate, c->graph), 0.02);
+  for (size_t k : tp.outliers) EXPECT_LT(result->estimate.measurements[k].weight, 0.5) << k;
+}
+
 TEST(Agent, LostMemberEndsRoundAndRejoins) {
   const auto tp = testing::MakeTeamProblem(3, 1.5, 0.3, 4);
   BackendOptions options;

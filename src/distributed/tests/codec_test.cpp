@@ -56,6 +56,13 @@ TEST(Codec, RoundTripsEveryMessage) {
   auto pb = Decode(Encode(p));
   ASSERT_TRUE(pb.ok());
   EXPECT_NEAR(std::get<PublicPosesMsg>(*pb).poses[0].second.Yaw(), 0.3, 1e-12);
+  EXPECT_TRUE(std::get<PublicPosesMsg>(*pb).odometry.empty());
+  p.odometry.push_back({12.5, Eigen::Vector3d(1, -2, 3)});
+  auto po = Decode(Encode(p));
+  ASSERT_TRUE(po.ok());
+  ASSERT_EQ(std::get<PublicPosesMsg>(*po).odometry.size(), 1u);
+  EXPECT_EQ(std::get<PublicPosesMsg>(*po).odometry[0].path_length_m, 12.5);
+  EXPECT_EQ(std::get<PublicPosesMsg>(*po).odometry[0].t_local, Eigen::Vector3d(1, -2, 3));
 
   WeightsMsg w;
   w.owner = RobotId(0);
@@ -66,6 +73,27 @@ TEST(Codec, RoundTripsEveryMessage) {
   for (const Message& m : {Message(StatusMsg{}), Message(RoundProposalMsg{}),
                            Message(RoundReplyMsg{}), Message(RoundStartMsg{})})
     EXPECT_TRUE(Decode(Encode(m)).ok()) << MessageName(m);
+}
+
+TEST(Codec, RejectsBadOdometryAndGncCounts) {
+  PublicPosesMsg p;
+  p.robot = RobotId(2);
+  p.poses.push_back({GlobalPoseId(2, 4), Pose3::Identity()});
+  p.poses.push_back({GlobalPoseId(2, 5), Pose3::Identity()});
+  p.odometry.push_back({1.0, Eigen::Vector3d::Zero()});  // one entry for two poses
+  auto bad = Decode(Encode(p));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("odometry"), std::string::npos);
+  p.odometry.push_back({-1.0, Eigen::Vector3d::Zero()});  // negative path length
+  EXPECT_FALSE(Decode(Encode(p)).ok());
+  p.odometry.back().path_length_m = std::nan("");
+  EXPECT_FALSE(Decode(Encode(p)).ok());
+  ReportMsg r = SampleReport();
+  r.gnc.candidates = 2;
+  r.gnc.held_out = 3;
+  EXPECT_FALSE(Decode(Encode(r)).ok());
+  r.gnc.held_out = 2;
+  EXPECT_TRUE(Decode(Encode(r)).ok());
 }
 
 TEST(Codec, RejectsHostileBytes) {
