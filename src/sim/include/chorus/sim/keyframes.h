@@ -141,7 +141,7 @@ Pose3 TrueRelativeSensorPose(const SimKeyframe& a, const SimKeyframe& b);
 
 struct SimVocabularyOptions {
   // Every image_stride-th keyframe of each robot is a training image (>= 1).
-  int image_stride = 10;
+  int image_stride = 20;
   // Small tree: fast to train, enough words for simulated descriptors.
   vision::VocabularyTrainOptions train{.k = 10, .L = 4};
 
