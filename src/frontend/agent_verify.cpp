@@ -114,7 +114,12 @@ void FrontendAgent::Impl::Dispatch(double now_s) {
       Verify(c, own_it->second.keyframe, hit->keyframe, hit->anchor, now_s);
       continue;
     }
-    if (in_flight.size() >= options.max_keyframe_requests_in_flight ||
+    // Wait while the keyframe is already on its way (it will be cached) or the peer is away.
+    const bool requested = options.peer_keyframe_cache > 0 &&
+                           std::any_of(in_flight.begin(), in_flight.end(), [&](const auto& r) {
+                             return r.second.candidate.other == c.other;
+                           });
+    if (requested || in_flight.size() >= options.max_keyframe_requests_in_flight ||
         reachable.count(c.other.robot) == 0) {
       ++it;
       continue;
@@ -238,7 +243,12 @@ void FrontendAgent::Impl::Verify(const Candidate& c, const vision::Keyframe& a,
   // Body-frame relative pose and its information (the extrinsics are constants).
   const Pose3& X = a.T_body_sensor;
   const Pose3& Y = b.T_body_sensor;
-  const Matrix6d info_sensor = r->covariance.inverse();
+  // vision's covariance is over the decoupled perturbation (t + dt, R Exp(w)) of T_a_b; a
+  // measurement's information weighs Between(Z, Z_hat) = [R^T dt; w]: rotate the translation
+  // block into the measurement's frame first.
+  Matrix6d P = Matrix6d::Identity();
+  P.topLeftCorner<3, 3>() = r->T_a_b.R().transpose();
+  const Matrix6d info_sensor = (P * r->covariance * P.transpose()).inverse();
   Measurement meas;
   meas.from = a.id;
   meas.to = b.id;

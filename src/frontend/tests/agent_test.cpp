@@ -22,7 +22,8 @@ struct Mission {
 };
 
 // Robots visit places; shared places give inter-robot loop closures, revisits intra-robot ones.
-Mission MakeMission(const std::vector<std::vector<int>>& routes, int per_place, uint64_t seed) {
+Mission MakeMission(const std::vector<std::vector<int>>& routes, int per_place, uint64_t seed,
+                    const std::vector<Pose3>& entries = {}) {
   int places = 0;
   for (const auto& r : routes)
     for (int p : r) places = std::max(places, p + 1);
@@ -30,7 +31,8 @@ Mission MakeMission(const std::vector<std::vector<int>>& routes, int per_place, 
   Mission m;
   m.vocabulary = std::make_shared<const vision::Vocabulary>(world.TrainVocabulary());
   for (size_t r = 0; r < routes.size(); ++r) {
-    m.robots.push_back(world.Route(RobotId(static_cast<uint32_t>(r)), routes[r], per_place));
+    m.robots.push_back(world.Route(RobotId(static_cast<uint32_t>(r)), routes[r], per_place,
+                                   r < entries.size() ? entries[r] : Pose3::Identity()));
     for (const SimKf& k : m.robots.back()) m.truth[k.keyframe.id] = k.T_world_body;
   }
   return m;
@@ -314,6 +316,30 @@ TEST(FrontendAgent, HostileAndUnexpectedMessagesAreRejectedWithAReason) {
   // Bad input to AddKeyframe: another robot's keyframe, a repeated id.
   EXPECT_FALSE(a.AddKeyframe(m.robots[1][0].keyframe, Pose3::Identity(), 2).ok());
   EXPECT_FALSE(a.AddKeyframe(m.robots[0][0].keyframe, Pose3::Identity(), 2).ok());
+}
+
+TEST(FrontendAgent, LoopClosureInformationDescribesTheActualErrorUnderLargeRotations) {
+  // Robot 1 sees the places from 4 m to the side, turned by 0.45 rad: the depth directions of
+  // the two cameras differ, so the verification covariance must be carried into the
+  // measurement's frame correctly.
+  const Mission m = MakeMission({{0, 1, 2}, {3, 1, 2}}, 6, 31,
+                                {Pose3::Identity(), Pose3::FromXYYaw(0, -4, 0.45)});
+  Harness h(MakeAgents(m, {}), LinkModel{}, 2);
+  RunMission(h, m, 30);
+  double chi2 = 0;
+  size_t n = 0;
+  for (const LoopClosure& lc : h.received(0)) {
+    if (lc.intra_robot) continue;
+    const Measurement& meas = lc.measurement;
+    const Vector6d e =
+        Between(meas.T_from_to, m.truth.at(meas.from).Inverse() * m.truth.at(meas.to));
+    EXPECT_GT(RotationDistance(Pose3(), meas.T_from_to), 0.3);
+    chi2 += e.dot(meas.information * e);
+    ++n;
+  }
+  ASSERT_GE(n, 4u);
+  // Expected about 6 (6 dof) or less (vision inflates the covariance by chi2/dof when > 1).
+  EXPECT_LT(chi2 / n, 12.0) << n << " loop closures";
 }
 
 TEST(FrontendAgent, BowVectorsInReverseOrderGiveTheSameCandidates) {

@@ -74,6 +74,7 @@ TEST(FrontendSimMission, TunnelsOverALossyLink) {
 
   // Exactly once in both graphs; BoW gaps recovered.
   size_t inter = 0, inliers = 0, total = 0;
+  double chi2_sum = 0;
   for (size_t r = 0; r < h.size(); ++r) {
     const FrontendStats s = h.agent(r).stats();
     std::printf("robot %zu: %s\n  %s\n", r, s.BriefReport().c_str(), s.TrafficReport().c_str());
@@ -86,8 +87,13 @@ TEST(FrontendSimMission, TunnelsOverALossyLink) {
       ++total;
       const Measurement& m = lc.measurement;
       const Pose3 T_true = truth.at(m.from).Inverse() * truth.at(m.to);
-      inliers += TranslationDistance(m.T_from_to, T_true) < 0.1 &&
-                 RotationDistance(m.T_from_to, T_true) < 10.0 * M_PI / 180;
+      const bool inlier = TranslationDistance(m.T_from_to, T_true) < 0.1 &&
+                          RotationDistance(m.T_from_to, T_true) < 10.0 * M_PI / 180;
+      inliers += inlier;
+      if (inlier) {  // the information should describe the actual error (chi2, 6 dof)
+        const Vector6d e = Between(m.T_from_to, T_true);
+        chi2_sum += e.dot(m.information * e);
+      }
       if (lc.intra_robot) continue;
       ++inter;
       const size_t other = m.to.robot.value();
@@ -98,6 +104,10 @@ TEST(FrontendSimMission, TunnelsOverALossyLink) {
   std::printf("loop closures: %zu (%zu inter-robot), inliers (10 cm / 10 deg) %zu\n", total, inter,
               inliers);
   EXPECT_GT(total, 0u);
+  ASSERT_GT(inliers, 0u);
+  std::printf("mean chi2 of the inliers' errors under their information: %.2f (6 dof)\n",
+              chi2_sum / inliers);
+  EXPECT_LT(chi2_sum / inliers, 12.0);
 
   // Coarsening robot 0's keyframe graph (odometry poses and edges) at d = 2 m.
   PoseGraph g;

@@ -70,14 +70,16 @@ class TestWorld {
 
   static Pose3 PlaceOrigin(int p) { return Pose3::FromXYYaw(100.0 * p, 0, 0); }
 
-  // A robot's keyframes: `per_place` keyframes 0.3 m apart at each place of `route`.
-  std::vector<SimKf> Route(RobotId robot, const std::vector<int>& route, int per_place) {
+  // A robot's keyframes: `per_place` keyframes 0.3 m apart at each place of `route`, each
+  // place entered at `entry` (in the place's frame).
+  std::vector<SimKf> Route(RobotId robot, const std::vector<int>& route, int per_place,
+                           const Pose3& entry = Pose3::Identity()) {
     std::vector<SimKf> out;
     std::normal_distribution<double> lateral(0, 0.3), yaw(0, 0.05);
     for (int p : route) {
       const double y0 = lateral(rng_);
       for (int k = 0; k < per_place; ++k) {
-        const Pose3 T = PlaceOrigin(p) * Pose3::FromXYYaw(0.3 * k, y0, yaw(rng_));
+        const Pose3 T = PlaceOrigin(p) * entry * Pose3::FromXYYaw(0.3 * k, y0, yaw(rng_));
         out.push_back({Observe(GlobalPoseId(robot, PoseId(out.size())), T, p), T});
       }
     }
