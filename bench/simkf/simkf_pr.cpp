@@ -56,7 +56,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   KeyframeSimOptions ko = KeyframeSimOptions::FromPreset(preset);
-  if (aliasing >= 0.0) ko.landmarks.upper.aliasing_fraction = ko.landmarks.lower.aliasing_fraction = aliasing;
+  if (aliasing >= 0.0)
+    ko.landmarks.upper.aliasing_fraction = ko.landmarks.lower.aliasing_fraction = aliasing;
   auto kf = SimulateKeyframes(*mission, ko);
   if (!kf.ok()) {
     std::cerr << "simkf_pr: " << kf.status().ToString() << "\n";
@@ -77,18 +78,20 @@ int main(int argc, char** argv) {
   std::cerr << preset_name << " seed " << seed << ": " << kf->summary.BriefReport() << "; "
             << vs.BriefReport() << "\n";
   if (header) {
-    std::printf("| preset | seed | pair | queries | with a true revisit | BoW matches | at true "
-                "places | opposite-direction | verified | at true places | inliers (10 cm, 10 deg) "
-                "| inlier fraction | verified opposite-direction | aliased outliers |\n");
+    std::printf(
+        "| preset | seed | pair | queries | with a true revisit | BoW matches | at true "
+        "places | opposite-direction | verified | at true places | inliers (10 cm, 10 deg) "
+        "| inlier fraction | verified opposite-direction | aliased outliers |\n");
     std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   }
   auto row = [&](const std::string& pair, const SimPlaceRecognitionReport& r) {
-    std::printf("| %s | %llu | %s | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %.1f %% | %zu | "
-                "%zu |\n",
-                preset_name.c_str(), (unsigned long long)seed, pair.c_str(), r.queries,
-                r.queries_with_revisit, r.bow_matches, r.bow_matches_true_place,
-                r.bow_matches_opposite, r.verified, r.verified_true_place, r.inliers,
-                100.0 * r.inlier_fraction, r.verified_opposite, r.verified_aliased_outliers);
+    std::printf(
+        "| %s | %llu | %s | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %.1f %% | %zu | "
+        "%zu |\n",
+        preset_name.c_str(), (unsigned long long)seed, pair.c_str(), r.queries,
+        r.queries_with_revisit, r.bow_matches, r.bow_matches_true_place, r.bow_matches_opposite,
+        r.verified, r.verified_true_place, r.inliers, 100.0 * r.inlier_fraction,
+        r.verified_opposite, r.verified_aliased_outliers);
   };
   SimPlaceRecognitionReport total;
   nlohmann::json pairs = nlohmann::json::array();
@@ -102,9 +105,9 @@ int main(int argc, char** argv) {
       row(std::to_string(a) + "-" + std::to_string(b), *rep);
       for (const auto& l : rep->loop_closures)
         std::cerr << "  " << l.query.ToString() << " " << l.match.ToString() << " ns "
-                  << l.normalized_score << " inl " << l.inliers << " terr "
-                  << l.translation_error_m << " rerr " << l.rotation_error_deg << " true "
-                  << l.true_place << " aliased " << l.aliased << "\n";
+                  << l.normalized_score << " inl " << l.inliers << " terr " << l.translation_error_m
+                  << " rerr " << l.rotation_error_deg << " true " << l.true_place << " aliased "
+                  << l.aliased << "\n";
       pairs.push_back({{"a", a},
                        {"b", b},
                        {"queries", rep->queries},

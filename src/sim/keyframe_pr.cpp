@@ -83,8 +83,8 @@ Result<SimPlaceRecognitionReport> CheckPlaceRecognition(const KeyframeMission& m
   std::vector<size_t> database;
   for (size_t k = 0; k < rb.keyframes.size(); k += size_t(options.database_stride)) {
     if (rb.keyframes[k].keyframe.bow.empty()) continue;
-    CHORUS_ASSIGN_OR_RETURN(auto added,
-                            recognizer.Add(rb.keyframes[k].keyframe.id, rb.keyframes[k].keyframe.bow));
+    CHORUS_ASSIGN_OR_RETURN(
+        auto added, recognizer.Add(rb.keyframes[k].keyframe.id, rb.keyframes[k].keyframe.bow));
     (void)added;
     database.push_back(k);
   }

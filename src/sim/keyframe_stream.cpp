@@ -104,8 +104,9 @@ Status KeyframeStreamWriter::Append(const vision::Keyframe& keyframe, const Pose
   if (!file_) return FailedPrecondition(path_ + ": stream is closed");
   const std::string where = path_ + " record " + std::to_string(records_);
   if (keyframe.id.robot != robot_)
-    return InvalidArgument(where + ": keyframe of robot " + std::to_string(keyframe.id.robot.value()) +
-                           " in the stream of robot " + std::to_string(robot_.value()));
+    return InvalidArgument(where + ": keyframe of robot " +
+                           std::to_string(keyframe.id.robot.value()) + " in the stream of robot " +
+                           std::to_string(robot_.value()));
   if (!T_odom_body.AllFinite() || !T_world_body.AllFinite())
     return InvalidArgument(where + ": pose is not finite");
   CHORUS_RETURN_IF_ERROR(keyframe.Validate(where));
@@ -180,8 +181,8 @@ std::span<const uint8_t> KeyframeStreamReader::last_keyframe_bytes() const {
 Result<bool> KeyframeStreamReader::Next(KeyframeRecord* out) {
   if (!error_.ok()) return error_;
   if (done_) return false;
-  const std::string where = path_ + " record " + std::to_string(records_) + " (offset " +
-                            std::to_string(offset_) + ")";
+  const std::string where =
+      path_ + " record " + std::to_string(records_) + " (offset " + std::to_string(offset_) + ")";
   uint8_t len_bytes[4];
   const size_t got = std::fread(len_bytes, 1, 4, file_.get());
   if (got != 4)
@@ -208,8 +209,8 @@ Result<bool> KeyframeStreamReader::Next(KeyframeRecord* out) {
     return Fail(ParseError(where + ": implausible record length " + std::to_string(length)));
   payload_.resize(length);
   if (std::fread(payload_.data(), 1, length, file_.get()) != length)
-    return Fail(ParseError(where + ": truncated record (" + std::to_string(length) +
-                           " bytes announced)"));
+    return Fail(
+        ParseError(where + ": truncated record (" + std::to_string(length) + " bytes announced)"));
   uint8_t crc[4];
   if (std::fread(crc, 1, 4, file_.get()) != 4)
     return Fail(ParseError(where + ": truncated record checksum"));
@@ -264,11 +265,13 @@ Status WriteKeyframeMission(const KeyframeMission& mission, const std::string& d
     fs::create_directories(rdir, ec);
     if (ec) return IoError("cannot create directory " + rdir.string() + ": " + ec.message());
     CHORUS_RETURN_IF_ERROR(WriteKeyframeStream((rdir / "keyframes.chkf").string(), r));
-    CHORUS_RETURN_IF_ERROR(WriteTum(GroundTruthTrajectory(r), (rdir / "gt_keyframes.tum").string()));
+    CHORUS_RETURN_IF_ERROR(
+        WriteTum(GroundTruthTrajectory(r), (rdir / "gt_keyframes.tum").string()));
     CHORUS_RETURN_IF_ERROR(
         WriteTum(OdometryTrajectory(r), (rdir / "odometry_keyframes.tum").string()));
   }
-  if (vocabulary) CHORUS_RETURN_IF_ERROR(vocabulary->Save((fs::path(dir) / "vocabulary.voc").string()));
+  if (vocabulary)
+    CHORUS_RETURN_IF_ERROR(vocabulary->Save((fs::path(dir) / "vocabulary.voc").string()));
   return Status::Ok();
 }
 

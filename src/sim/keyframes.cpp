@@ -86,7 +86,8 @@ bool KeyframeSimOptions::IsValid(std::string* why) const {
     return fail("image_margin_px must be >= 0 and leave part of the image");
   if (!(min_depth_m > 0.0 && min_depth_m < max_range_m && max_range_m <= 1000.0))
     return fail("need 0 < min_depth_m < max_range_m <= 1000");
-  if (!(max_depth_m > 0.0 && max_depth_m <= 1000.0)) return fail("max_depth_m must be in (0, 1000]");
+  if (!(max_depth_m > 0.0 && max_depth_m <= 1000.0))
+    return fail("max_depth_m must be in (0, 1000]");
   if (!(depth_sigma_m >= 0.0 && depth_sigma_m <= 10.0 && depth_sigma_per_m2 >= 0.0 &&
         depth_sigma_per_m2 <= 10.0))
     return fail("depth_sigma_m and depth_sigma_per_m2 must be in [0, 10]");
@@ -186,7 +187,8 @@ void Observe(const LandmarkWorld& world, const KeyframeSimOptions& o, const Pose
     const Eigen::Vector3d bearing = cam.Bearing(u, v);
     Eigen::Vector3f point(nan, nan, nan);
     if (p.z() <= o.max_depth_m) {
-      const double z = p.z() + (o.depth_sigma_m + o.depth_sigma_per_m2 * p.z() * p.z()) * normal(rng);
+      const double z =
+          p.z() + (o.depth_sigma_m + o.depth_sigma_per_m2 * p.z() * p.z()) * normal(rng);
       if (z >= 0.5 * o.min_depth_m) point = (bearing * (z / bearing.z())).cast<float>();
     }
     kf->keypoints.push_back(kp);
@@ -202,7 +204,8 @@ Result<KeyframeMission> SimulateKeyframes(const Mission& mission,
                                           const KeyframeSimOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) return InvalidArgument("keyframe simulator options: " + why);
-  if (mission.robots.empty()) return InvalidArgument("keyframe simulator: the mission has no robot");
+  if (mission.robots.empty())
+    return InvalidArgument("keyframe simulator: the mission has no robot");
   const Timer timer;
   const uint64_t seed = mission.options.seed;
   auto landmark_rng = Stream(seed, kLandmarkStream);
@@ -247,8 +250,8 @@ Result<KeyframeMission> SimulateKeyframes(const Mission& mission,
       kf.t_ns = int64_t(std::llround(samples[k].t_s * 1e9));
       kf.T_body_sensor = options.T_body_sensor;
       kf.camera = options.camera;
-      Observe(world, options, T_wb * options.T_body_sensor, skf.segment, rng, &candidates,
-              &visible, &kf);
+      Observe(world, options, T_wb * options.T_body_sensor, skf.segment, rng, &candidates, &visible,
+              &kf);
       visible_sum += double(visible.size());
       if (visible.size() > size_t(options.max_features)) ++s.capped_keyframes;
       s.features += kf.size();

@@ -195,17 +195,16 @@ Result<LandmarkWorld> LandmarkWorld::Build(const StreetNetwork& world,
     const Segment& seg = world.segments[si];
     const Eigen::Vector3d a = world.nodes[size_t(seg.a)], b = world.nodes[size_t(seg.b)];
     const double length = (b - a).norm();
-    if (!(length > 1e-6)) return InvalidArgument("landmark world: segment " +
-                                                 std::to_string(si) + " has zero length");
+    if (!(length > 1e-6))
+      return InvalidArgument("landmark world: segment " + std::to_string(si) + " has zero length");
     const Eigen::Vector3d u = (b - a) / length;
     lw.segment_dir_[si] = u;
     Eigen::Vector3d n = Eigen::Vector3d::UnitZ().cross(u);
-    if (n.norm() < 1e-6) return InvalidArgument("landmark world: vertical segment " +
-                                                std::to_string(si));
+    if (n.norm() < 1e-6)
+      return InvalidArgument("landmark world: vertical segment " + std::to_string(si));
     n.normalize();
-    const int kind = world.node_level[size_t(seg.a)] == 0 && world.node_level[size_t(seg.b)] == 0
-                         ? 0
-                         : 1;
+    const int kind =
+        world.node_level[size_t(seg.a)] == 0 && world.node_level[size_t(seg.b)] == 0 ? 0 : 1;
     const SurfaceOptions& surface = kind == 0 ? options.upper : options.lower;
     const bool aliased = unit(rng) < surface.aliasing_fraction;
     lw.segment_aliased_[si] = aliased ? 1 : 0;
@@ -255,10 +254,12 @@ Result<LandmarkWorld> LandmarkWorld::Build(const StreetNetwork& world,
       lm.p_world = a + l.s * u + l.y * n + l.h * Eigen::Vector3d::UnitZ();
       const Eigen::Vector3d normal_dir = l.surface == 0   ? Eigen::Vector3d(-n)
                                          : l.surface == 1 ? Eigen::Vector3d(n)
-                                         : l.surface == 2 ? Eigen::Vector3d(-Eigen::Vector3d::UnitZ())
-                                                          : Eigen::Vector3d(Eigen::Vector3d::UnitZ());
-      lm.view_direction =
-          (std::cos(tilt) * normal_dir + std::sin(tilt) * double(l.facing) * u).normalized().cast<float>();
+                                         : l.surface == 2
+                                             ? Eigen::Vector3d(-Eigen::Vector3d::UnitZ())
+                                             : Eigen::Vector3d(Eigen::Vector3d::UnitZ());
+      lm.view_direction = (std::cos(tilt) * normal_dir + std::sin(tilt) * double(l.facing) * u)
+                              .normalized()
+                              .cast<float>();
       lm.descriptor = l.descriptor;
       lm.saliency = l.saliency;
       lm.angle_deg = l.angle_deg;
@@ -284,15 +285,19 @@ void LandmarkWorld::BuildIndex() {
     by_segment_[size_t(landmarks_[i].segment)].push_back(uint32_t(i));
   for (size_t s = 0; s < num_segments; ++s) {
     const Eigen::Vector3d a = world_.nodes[size_t(world_.segments[s].a)];
-    auto along = [&](uint32_t i) { return float((landmarks_[i].p_world - a).dot(segment_dir_[s])); };
-    std::sort(by_segment_[s].begin(), by_segment_[s].end(),
-              [&](uint32_t x, uint32_t y) { return along(x) < along(y) || (along(x) == along(y) && x < y); });
+    auto along = [&](uint32_t i) {
+      return float((landmarks_[i].p_world - a).dot(segment_dir_[s]));
+    };
+    std::sort(by_segment_[s].begin(), by_segment_[s].end(), [&](uint32_t x, uint32_t y) {
+      return along(x) < along(y) || (along(x) == along(y) && x < y);
+    });
     along_[s].reserve(by_segment_[s].size());
     for (uint32_t i : by_segment_[s]) along_[s].push_back(along(i));
   }
 }
 
-int LandmarkWorld::NearestSegment(const Eigen::Vector3d& p, const Eigen::Vector3d& direction) const {
+int LandmarkWorld::NearestSegment(const Eigen::Vector3d& p,
+                                  const Eigen::Vector3d& direction) const {
   int best = -1;
   double best_score = std::numeric_limits<double>::infinity();
   const double dn = direction.norm();

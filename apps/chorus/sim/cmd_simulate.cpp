@@ -120,11 +120,11 @@ std::function<int()> Setup(CLI::App& sub) {
         return Fail("simulate", st.ToString());
       const double write_s = write_timer.ElapsedSeconds();
       const sim::KeyframeSimSummary& ks = kf->summary;
-      std::cout << "\nkeyframes: " << ks.BriefReport() << "\n  landmarks: "
-                << ks.landmarks.BriefReport() << "\n  " << vs.BriefReport()
+      std::cout << "\nkeyframes: " << ks.BriefReport()
+                << "\n  landmarks: " << ks.landmarks.BriefReport() << "\n  " << vs.BriefReport()
                 << "\n  BoW + streams written in " << write_s << " s\nwrote " << a->out
-                << "/robotK/{keyframes.chkf, odometry_keyframes.tum, gt_keyframes.tum}, "
-                << a->out << "/vocabulary.voc\n";
+                << "/robotK/{keyframes.chkf, odometry_keyframes.tum, gt_keyframes.tum}, " << a->out
+                << "/vocabulary.voc\n";
       keyframes_json = {{"keyframes", ks.keyframes},
                         {"features", ks.features},
                         {"points", ks.points},

@@ -1,8 +1,9 @@
 // Place recognition with the real vision code (BoW database, normalized score, RANSAC
 // verification) on simulated keyframes, scored against ground truth.
+#include "chorus/sim/keyframe_pr.h"
+
 #include <gtest/gtest.h>
 
-#include "chorus/sim/keyframe_pr.h"
 #include "chorus/sim/keyframes.h"
 #include "keyframe_test_util.h"
 

@@ -1,11 +1,12 @@
 // Keyframe stream files: round trip, incremental reading, corruption and truncation.
+#include "chorus/sim/keyframe_stream.h"
+
 #include <gtest/gtest.h>
 
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 
-#include "chorus/sim/keyframe_stream.h"
 #include "keyframe_test_util.h"
 
 namespace chorus::sim {

@@ -49,10 +49,10 @@ struct SimLoopClosureCheck {
   Pose3 T_query_match;       // verified relative pose (sensor frames)
   Pose3 T_query_match_true;  // truth
   double translation_error_m = 0.0, rotation_error_deg = 0.0;
-  int inliers = 0;           // stereo inliers of the verification
-  bool inlier = false;       // within the 10 cm / 10 degree rule
-  bool true_place = false;   // the candidate is a true same-direction revisit
-  bool aliased = false;      // both keyframes on aliased segments
+  int inliers = 0;          // stereo inliers of the verification
+  bool inlier = false;      // within the 10 cm / 10 degree rule
+  bool true_place = false;  // the candidate is a true same-direction revisit
+  bool aliased = false;     // both keyframes on aliased segments
 };
 
 struct SimPlaceRecognitionReport {
@@ -72,9 +72,9 @@ struct SimPlaceRecognitionReport {
   size_t verified_true_place = 0;   // of verified: the match is a true same-direction revisit
   size_t inliers = 0;               // of verified, by the 10 cm / 10 degree rule
   size_t outliers = 0;
-  size_t verified_opposite = 0;          // verified opposite-direction revisits
-  size_t verified_aliased_outliers = 0;  // outliers between two aliased segments
-  double inlier_fraction = 0.0;       // inliers / verified (0 without any)
+  size_t verified_opposite = 0;                    // verified opposite-direction revisits
+  size_t verified_aliased_outliers = 0;            // outliers between two aliased segments
+  double inlier_fraction = 0.0;                    // inliers / verified (0 without any)
   std::vector<SimLoopClosureCheck> loop_closures;  // every verified one
   double time_s = 0.0;
   // "412 queries, 96 BoW matches (30 at true places, 0 opposite-direction), 40 verified, ..."

@@ -51,12 +51,8 @@ struct KeyframeSimOptions {
   // Time step used to place keyframes along the track, seconds (> 0).
   double sampling_step_s = 0.02;
   // Pinhole camera of the (rectified) left image.
-  vision::PinholeCamera camera{.fx = 380.0,
-                               .fy = 380.0,
-                               .cx = 319.5,
-                               .cy = 239.5,
-                               .width = 640,
-                               .height = 480};
+  vision::PinholeCamera camera{
+      .fx = 380.0, .fy = 380.0, .cx = 319.5, .cy = 239.5, .width = 640, .height = 480};
   Pose3 T_body_sensor = DefaultTBodySensor();
   // Gaussian pixel noise per axis, pixels (>= 0).
   double pixel_noise_px = 0.5;
@@ -91,8 +87,8 @@ struct SimKeyframe {
   // Features, descriptors, bearings, 3D points (sensor frame), camera, T_body_sensor, id and
   // timestamp. BoW vector and direct index are empty until AddBow.
   vision::Keyframe keyframe;
-  Pose3 T_odom_body;   // drifting odometry, the robot's own frame (identity at keyframe 0)
-  Pose3 T_world_body;  // ground truth, global frame (robot 0's first mission pose)
+  Pose3 T_odom_body;        // drifting odometry, the robot's own frame (identity at keyframe 0)
+  Pose3 T_world_body;       // ground truth, global frame (robot 0's first mission pose)
   double distance_m = 0.0;  // path length travelled until this keyframe
   int segment = -1;         // street-network segment the robot was on
 };
@@ -106,9 +102,9 @@ struct RobotKeyframes {
 
 struct KeyframeSimSummary {
   size_t keyframes = 0;
-  size_t features = 0;       // over all keyframes
-  size_t points = 0;         // features with a 3D point
-  size_t min_features = 0;   // per keyframe
+  size_t features = 0;          // over all keyframes
+  size_t points = 0;            // features with a 3D point
+  size_t min_features = 0;      // per keyframe
   size_t capped_keyframes = 0;  // keyframes that had more than max_features visible
   double mean_visible = 0.0;    // landmarks in the frustum per keyframe, before the cap
   LandmarkWorldSummary landmarks;

@@ -83,9 +83,9 @@ struct Landmark {
   // Preferred viewing direction (unit, world frame): seen from directions within the cone.
   Eigen::Vector3f view_direction = Eigen::Vector3f::UnitX();
   vision::Descriptor descriptor{};
-  float saliency = 1.f;  // detector response in (0, 1]: stronger features are kept first
-  float angle_deg = 0.f;  // keypoint orientation
-  int32_t segment = 0;    // index into StreetNetwork::segments
+  float saliency = 1.f;    // detector response in (0, 1]: stronger features are kept first
+  float angle_deg = 0.f;   // keypoint orientation
+  int32_t segment = 0;     // index into StreetNetwork::segments
   int32_t prototype = -1;  // prototype tile it was copied from, -1 if unique
 };
 
@@ -101,8 +101,8 @@ struct LandmarkWorldSummary {
 class LandmarkWorld {
  public:
   // Deterministic for a given rng state. Fails on invalid options or an empty network.
-  static Result<LandmarkWorld> Build(const StreetNetwork& world, const LandmarkWorldOptions& options,
-                                     std::mt19937_64& rng);
+  static Result<LandmarkWorld> Build(const StreetNetwork& world,
+                                     const LandmarkWorldOptions& options, std::mt19937_64& rng);
 
   const std::vector<Landmark>& landmarks() const { return landmarks_; }
   const LandmarkWorldSummary& summary() const { return summary_; }
