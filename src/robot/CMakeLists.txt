@@ -5,7 +5,8 @@ chorus_add_library(robot
   DEPS chorus::distributed chorus::comms chorus::graph chorus::common)
 
 chorus_add_test(test_robot
-  SOURCES tests/store_test.cpp tests/backend_link_test.cpp
-  DEPS chorus::robot chorus::sim
+  SOURCES tests/store_test.cpp tests/backend_link_test.cpp tests/node_test.cpp
+          tests/multiprocess_test.cpp
+  DEPS chorus::robot chorus::sim nlohmann_json::nlohmann_json
   LABELS robot)
 target_include_directories(test_robot PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -370,6 +370,10 @@ Status RobotNode::Step(double mission_s, double now_s) {
     const LoopClosureRecord& rec = store_->contents().loop_closures.at(id);
     const Measurement& m = rec.measurement;
     const RobotId other = m.from.robot == mission_.robot ? m.to.robot : m.from.robot;
+    // The first copy goes at once (the transport holds it until the robot is reachable);
+    // copies after that only while it is reachable, so that they do not pile up for a robot that
+    // is down (its restart is answered with the transport's undelivered messages and these).
+    if (std::isfinite(sent_s) && !link_->reachable().count(other)) continue;
     if (std::isfinite(sent_s)) ++stats_.resends;
     auto r = transport_->Publish(kLoopClosureTopic, other, EncodeLoopClosureMsg(rec));
     if (!r.ok()) return r.status();

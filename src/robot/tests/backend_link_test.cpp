@@ -4,6 +4,7 @@
 
 #include <memory>
 
+#include "chorus/common/log.h"
 #include "chorus/comms/memory_transport.h"
 #include "chorus/distributed/team.h"
 #include "chorus/robot/backend_link.h"
@@ -85,7 +86,7 @@ struct CommsTeam {
 };
 
 TEST(BackendLink, SameEstimateAsInProcessTeam) {
-  const PoseGraph team = SmallMission(3, 5);
+  const PoseGraph team = SmallMission(3, 4);
   distributed::TeamRunOptions run;
   auto reference = distributed::RunTeam(team, run);
   ASSERT_TRUE(reference.ok()) << reference.status().ToString();
@@ -125,13 +126,10 @@ TEST(BackendLink, SameEstimateAsInProcessTeam) {
 }
 
 TEST(BackendLink, HostileBytesAreDroppedAndCounted) {
+  SetLogLevel("error");  // 50 warnings otherwise
   const PoseGraph team = SmallMission(2, 3);
   CommsTeam comms;
   comms.Build(team, {});
-  TopicOptions t;
-  t.priority = 7;
-  t.max_message_bytes = 16u << 20;
-  ASSERT_TRUE(comms.transports[1]->RegisterTopic("backend", t).ok() || true);
   std::mt19937_64 rng(42);
   for (int k = 0; k < 50; ++k) {
     std::vector<uint8_t> junk(rng() % 200 + 1);

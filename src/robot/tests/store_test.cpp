@@ -186,7 +186,9 @@ TEST(Store, HostileBytesNeverCrash) {
   std::mt19937_64 rng(42);
   int opened = 0, rejected = 0;
   for (int trial = 0; trial < 300; ++trial) {
-    const fs::path path = dir / ("h" + std::to_string(trial) + ".log");
+    std::string name = std::to_string(trial);
+    name += ".log";
+    const fs::path path = dir / name;
     std::string bytes = "CHRSTOR1";
     const size_t n = rng() % 400;
     for (size_t i = 0; i < n; ++i) bytes.push_back(static_cast<char>(rng()));
