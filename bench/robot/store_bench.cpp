@@ -65,3 +65,5 @@ void BM_ReplayOnOpen(benchmark::State& state) {
 BENCHMARK(BM_ReplayOnOpen)->Arg(10000)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
+
+BENCHMARK_MAIN();
