@@ -55,6 +55,7 @@ Status Agent::SetGraph(const PoseGraph& graph, bool in_global_frame) {
   s.in_global = in_global_frame || s.self == RobotId(0);
   s.T_world_local = Pose3::Identity();
   s.odometry.clear();
+  s.gate_decisions.clear();
   double path = 0.0;
   const Pose3* prev = nullptr;
   for (const GlobalPoseId& id : s.graph.PosesOf(s.self)) {

@@ -61,6 +61,10 @@ struct Agent::Impl {
   // Odometry facts (path length, position in the odometry frame) of own poses, and of other
   // robots' poses as their public-pose messages give them. They never change.
   std::map<GlobalPoseId, PoseOdometry> odometry, neighbor_odometry;
+  // Drift-gate decision of each owned loop closure (true: held out), taken at the start of the
+  // first round that included it, against that round's initial estimate, and kept: later rounds
+  // start from optimized estimates, against which the odometry drift model means nothing.
+  std::map<EdgeKey, bool> gate_decisions;
   bool frame_data_changed = false;
   double last_status_s = kNever;
 
@@ -87,7 +91,7 @@ struct Agent::Impl {
   // Fills `msg` with the own poses shared with `peer` and their odometry facts.
   void FillPublicPoses(RobotId peer, PublicPosesMsg* msg) const;
   // Drift-gate flags (one per measurement) of the owned loop closures of the round being built.
-  std::vector<bool> DriftGate() const;
+  std::vector<bool> DriftGate();
   double NoiseBound() const;
 
   // agent.cpp

@@ -155,16 +155,23 @@ void Agent::Impl::EnterRound(uint64_t id, RobotId leader, const std::set<RobotId
   MaybeBuildProblem(now);
 }
 
-std::vector<bool> Agent::Impl::DriftGate() const {
+std::vector<bool> Agent::Impl::DriftGate() {
   if (!options.drift_gate || !kernel) return {};
   const double gate = ChiSquareQuantile(options.drift_gate_probability, 6);
   const FrameDriftModel drift = Drift(options.frame_init);
+  const std::vector<EdgeKey> keys = EdgeKeys(graph);
   std::vector<bool> held_out(graph.measurements.size(), false);
-  size_t count = 0;
+  size_t count = 0, fresh = 0;
   for (size_t k = 0; k < graph.measurements.size(); ++k) {
     const Measurement& m = graph.measurements[k];
     if (m.known_inlier || std::min(m.from.robot, m.to.robot) != self) continue;
     if (!round.members.count(m.from.robot) || !round.members.count(m.to.robot)) continue;
+    auto decided = gate_decisions.find(keys[k]);
+    if (decided != gate_decisions.end()) {
+      held_out[k] = decided->second;
+      count += decided->second;
+      continue;
+    }
     // Both poses' current estimates and odometry facts; without them nothing can be said.
     auto pose = [&](const GlobalPoseId& id) -> const Pose3* {
       if (id.robot == self) return graph.HasPose(id) ? &graph.pose(id) : nullptr;
@@ -179,13 +186,13 @@ std::vector<bool> Agent::Impl::DriftGate() const {
     const Pose3 *from = pose(m.from), *to = pose(m.to);
     const PoseOdometry *of = odo(m.from), *ot = odo(m.to);
     if (!from || !to || !of || !ot) continue;
-    if (DriftGateSquaredResidual(m, *from, *to, *of, *ot, drift) > gate) {
-      held_out[k] = true;
-      ++count;
-    }
+    held_out[k] = DriftGateSquaredResidual(m, *from, *to, *of, *ot, drift) > gate;
+    gate_decisions[keys[k]] = held_out[k];
+    count += held_out[k];
+    ++fresh;
   }
-  Log().debug("robot {}: round {}: {} owned loop closures outside the drift gate", self.value(),
-              round.id, count);
+  Log().debug("robot {}: round {}: {} owned loop closures outside the drift gate ({} new decisions)",
+              self.value(), round.id, count, fresh);
   return held_out;
 }
 
@@ -330,6 +337,10 @@ void Agent::Impl::EndRound(const CommandMsg* final_command, RoundStopReason reas
   round = Round();
   last_round_end_s = now;
   SendPublicPoses(now, false);
+  // Tell the cluster at once that this robot is free again: a leader that still saw it "in a
+  // round" would otherwise start its next round without it (and the one after with it again).
+  BroadcastStatus(now);
+  last_status_s = now;
 }
 
 void Agent::Impl::CheckRoundTimeouts(double now) {
