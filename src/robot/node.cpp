@@ -346,6 +346,7 @@ bool RobotNode::MissionComplete() const {
 }
 
 void RobotNode::UpdateDone(double now_s) {
+  if (stop_reason_ == NodeStopReason::kTeamDone) return;  // final: the run ends here
   bool busy = agent_->in_round() || !MissionComplete();
   for (const auto& [r, c] : peer_complete_) busy = busy || !c;
   for (const auto& [r, b] : peer_in_round_) busy = busy || b;
@@ -353,7 +354,6 @@ void RobotNode::UpdateDone(double now_s) {
   if (busy || rounds != rounds_seen_) {
     quiet_since_s_ = now_s;
     rounds_seen_ = rounds;
-    stop_reason_ = NodeStopReason::kRunning;
   } else if (now_s - quiet_since_s_ >= options_.settle_s) {
     stop_reason_ = NodeStopReason::kTeamDone;
   }

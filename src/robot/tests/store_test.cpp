@@ -257,10 +257,11 @@ TEST(Store, SigkillNeverLosesOrDuplicatesWhatWasAcknowledged) {
     const StoreContents& c = (*store)->contents();
     ASSERT_GT(acked, 0u);
     for (uint64_t k = 1; k <= acked; ++k) ASSERT_EQ(c.loop_closures.count(k), 1u) << k;
-    // In order, each once, and at most one beyond the acknowledged ones (appended, not acked).
+    // In order, each once, and beyond the acknowledged ones at most one per kill (appended,
+    // killed before the ack).
     for (size_t k = 0; k < c.loop_closure_order.size(); ++k)
       ASSERT_EQ(c.loop_closure_order[k], k + 1);
-    EXPECT_LE(c.loop_closure_order.size(), acked + 1);
+    EXPECT_LE(c.loop_closure_order.size(), acked + static_cast<uint64_t>(kill_round) + 1);
   }
 }
 
