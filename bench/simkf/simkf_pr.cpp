@@ -79,19 +79,21 @@ int main(int argc, char** argv) {
             << vs.BriefReport() << "\n";
   if (header) {
     std::printf(
-        "| preset | seed | pair | queries | with a true revisit | BoW matches | at true "
+        "| preset | seed | pair | queries | with a true revisit | with an opposite-direction "
+        "revisit "
+        "| BoW matches | at true "
         "places | opposite-direction | verified | at true places | inliers (10 cm, 10 deg) "
         "| inlier fraction | verified opposite-direction | aliased outliers |\n");
-    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   }
   auto row = [&](const std::string& pair, const SimPlaceRecognitionReport& r) {
     std::printf(
-        "| %s | %llu | %s | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %.1f %% | %zu | "
+        "| %s | %llu | %s | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %zu | %.1f %% | %zu | "
         "%zu |\n",
         preset_name.c_str(), (unsigned long long)seed, pair.c_str(), r.queries,
-        r.queries_with_revisit, r.bow_matches, r.bow_matches_true_place, r.bow_matches_opposite,
-        r.verified, r.verified_true_place, r.inliers, 100.0 * r.inlier_fraction,
-        r.verified_opposite, r.verified_aliased_outliers);
+        r.queries_with_revisit, r.queries_with_opposite_revisit, r.bow_matches,
+        r.bow_matches_true_place, r.bow_matches_opposite, r.verified, r.verified_true_place,
+        r.inliers, 100.0 * r.inlier_fraction, r.verified_opposite, r.verified_aliased_outliers);
   };
   SimPlaceRecognitionReport total;
   nlohmann::json pairs = nlohmann::json::array();
@@ -112,6 +114,7 @@ int main(int argc, char** argv) {
                        {"b", b},
                        {"queries", rep->queries},
                        {"queries_with_revisit", rep->queries_with_revisit},
+                       {"queries_with_opposite_revisit", rep->queries_with_opposite_revisit},
                        {"bow_matches", rep->bow_matches},
                        {"bow_matches_true_place", rep->bow_matches_true_place},
                        {"bow_matches_opposite", rep->bow_matches_opposite},
@@ -124,6 +127,7 @@ int main(int argc, char** argv) {
                        {"time_s", rep->time_s}});
       total.queries += rep->queries;
       total.queries_with_revisit += rep->queries_with_revisit;
+      total.queries_with_opposite_revisit += rep->queries_with_opposite_revisit;
       total.bow_matches += rep->bow_matches;
       total.bow_matches_true_place += rep->bow_matches_true_place;
       total.bow_matches_opposite += rep->bow_matches_opposite;

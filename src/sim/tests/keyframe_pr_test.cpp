@@ -63,41 +63,57 @@ TEST(KeyframePrTest, AliasedCorridorsGiveVerifiedOutliers) {
   EXPECT_EQ(unique.verified, 0u);
 }
 
-TEST(KeyframePrTest, SmallTunnelsAndOutdoorMissions) {
-  // Tunnels: aliasing produces verified outliers beside the true loop closures.
-  SimulatorOptions t = SimulatorOptions::FromPreset(Preset::kTunnels);
-  t.num_robots = 2;
-  t.path_length_m = 200.0;
-  t.seed = 3;
-  auto tm = Simulate(t);
-  ASSERT_TRUE(tm.ok());
-  const SimPlaceRecognitionReport tunnels =
-      Check(WithBow(*tm, KeyframeSimOptions::FromPreset(Preset::kTunnels)), 0, 1);
-  EXPECT_GT(tunnels.queries_with_revisit, 20u);
-  EXPECT_GT(tunnels.inliers, 10u);
-  EXPECT_GT(tunnels.outliers, 10u);
-  EXPECT_GT(tunnels.verified_aliased_outliers, tunnels.outliers / 2);
-  EXPECT_EQ(tunnels.verified_opposite, 0u);
-  // Outdoor (robots starting near each other so that two of them meet): repeated facades match
-  // in BoW but mostly fail verification; nothing matches across opposite traversals.
-  SimulatorOptions o = SimulatorOptions::FromPreset(Preset::kOutdoor);
-  o.num_robots = 4;
-  o.path_length_m = 300.0;
-  o.starts = StartPlacement::kNear;
-  o.seed = 1;
-  auto om = Simulate(o);
-  ASSERT_TRUE(om.ok());
-  const SimPlaceRecognitionReport outdoor =
-      Check(WithBow(*om, KeyframeSimOptions::FromPreset(Preset::kOutdoor)), 1, 3);
+// Share of the BoW matches at wrong places that pass verification.
+double WrongPlacesVerified(const SimPlaceRecognitionReport& r) {
+  const size_t wrong = r.bow_matches - r.bow_matches_true_place;
+  return wrong ? double(r.verified - r.verified_true_place) / double(wrong) : 0.0;
+}
+
+SimPlaceRecognitionReport CheckMission(Preset preset, int robots, double path_m, uint64_t seed,
+                                       uint32_t a, uint32_t b,
+                                       StartPlacement starts = StartPlacement::kNear) {
+  SimulatorOptions o = SimulatorOptions::FromPreset(preset);
+  o.num_robots = robots;
+  o.path_length_m = path_m;
+  o.starts = starts;
+  o.seed = seed;
+  auto m = Simulate(o);
+  EXPECT_TRUE(m.ok()) << m.status().ToString();
+  return Check(WithBow(*m, KeyframeSimOptions::FromPreset(preset)), a, b);
+}
+
+TEST(KeyframePrTest, SmallTunnelsMissions) {
+  // Robots that revisit each other's corridors: true loop closures, and aliasing produces
+  // verified outliers beside them; most BoW matches at wrong places pass verification.
+  const SimPlaceRecognitionReport meet = CheckMission(Preset::kTunnels, 2, 200.0, 3, 0, 1);
+  EXPECT_GT(meet.queries_with_revisit, 20u);
+  EXPECT_GT(meet.inliers, 10u);
+  EXPECT_GT(meet.outliers, 10u);
+  EXPECT_GT(meet.verified_aliased_outliers, meet.outliers / 2);
+  EXPECT_GT(WrongPlacesVerified(meet), 0.5);
+  // Robots that only cross each other's paths in the opposite direction: those revisits never
+  // match; every verified loop closure comes from aliasing and is an outlier.
+  const SimPlaceRecognitionReport cross = CheckMission(Preset::kTunnels, 2, 200.0, 7, 0, 1);
+  EXPECT_EQ(cross.queries_with_revisit, 0u);
+  EXPECT_GT(cross.queries_with_opposite_revisit, 20u);
+  EXPECT_EQ(cross.bow_matches_opposite, 0u);
+  EXPECT_EQ(cross.verified_opposite, 0u);
+  EXPECT_EQ(cross.inliers, 0u);
+  EXPECT_GT(cross.outliers, 10u);
+}
+
+TEST(KeyframePrTest, SmallOutdoorMission) {
+  // Robots 1 and 3 of this mission share streets in the same direction: the true revisits are
+  // verified within 10 cm / 10 degrees; repeated facades match in BoW but mostly fail
+  // verification.
+  const SimPlaceRecognitionReport outdoor = CheckMission(Preset::kOutdoor, 4, 300.0, 1, 1, 3);
+  EXPECT_GT(outdoor.queries_with_revisit, 50u);
   EXPECT_GT(outdoor.inliers, 50u);
-  EXPECT_EQ(outdoor.verified_opposite, 0u);
+  EXPECT_GT(outdoor.inlier_fraction, 0.5);
+  EXPECT_GT(outdoor.bow_matches, outdoor.bow_matches_true_place + 10);
+  EXPECT_LT(WrongPlacesVerified(outdoor), 0.5);
   EXPECT_EQ(outdoor.bow_matches_opposite, 0u);
-  auto wrong_pass = [](const SimPlaceRecognitionReport& r) {
-    const size_t wrong = r.bow_matches - r.bow_matches_true_place;
-    return wrong ? double(r.verified - r.verified_true_place) / double(wrong) : 0.0;
-  };
-  EXPECT_GT(wrong_pass(tunnels), 0.5);
-  EXPECT_LT(wrong_pass(outdoor), wrong_pass(tunnels));
+  EXPECT_EQ(outdoor.verified_opposite, 0u);
 }
 
 TEST(KeyframePrTest, RejectsBadInput) {
