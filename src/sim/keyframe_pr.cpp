@@ -82,7 +82,10 @@ Result<SimPlaceRecognitionReport> CheckPlaceRecognition(const KeyframeMission& m
   SimPlaceRecognitionReport rep;
   std::vector<size_t> database;
   for (size_t k = 0; k < rb.keyframes.size(); k += size_t(options.database_stride)) {
-    if (rb.keyframes[k].keyframe.bow.empty()) continue;
+    if (rb.keyframes[k].keyframe.bow.empty()) {
+      ++rep.empty_keyframes;
+      continue;
+    }
     CHORUS_ASSIGN_OR_RETURN(
         auto added, recognizer.Add(rb.keyframes[k].keyframe.id, rb.keyframes[k].keyframe.bow));
     (void)added;
@@ -93,7 +96,10 @@ Result<SimPlaceRecognitionReport> CheckPlaceRecognition(const KeyframeMission& m
   for (size_t q = stride; q < ra.keyframes.size(); q += stride) {
     const SimKeyframe& query = ra.keyframes[q];
     const SimKeyframe& previous = ra.keyframes[q - stride];
-    if (query.keyframe.bow.empty()) continue;
+    if (query.keyframe.bow.empty()) {
+      ++rep.empty_keyframes;
+      continue;
+    }
     ++rep.queries;
     bool revisit = false, opposite = false;
     for (size_t k : database) {

@@ -91,6 +91,7 @@ TEST(KeyframePrTest, SmallTunnelsMissions) {
   EXPECT_GT(meet.outliers, 10u);
   EXPECT_GT(meet.verified_aliased_outliers, meet.outliers / 2);
   EXPECT_GT(WrongPlacesVerified(meet), 0.5);
+  EXPECT_LT(meet.empty_keyframes, meet.queries / 10);
   // Robots that only cross each other's paths in the opposite direction: those revisits never
   // match; every verified loop closure comes from aliasing and is an outlier.
   const SimPlaceRecognitionReport cross = CheckMission(Preset::kTunnels, 2, 200.0, 7, 0, 1);

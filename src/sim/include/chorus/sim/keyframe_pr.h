@@ -58,6 +58,9 @@ struct SimLoopClosureCheck {
 struct SimPlaceRecognitionReport {
   size_t queries = 0;   // keyframes of robot a that queried
   size_t database = 0;  // keyframes of robot b in the database
+  // Keyframes left out of the queries / the database because they have no feature (a camera
+  // facing a blank dead end): their BoW vector is empty.
+  size_t empty_keyframes = 0;
   // Queries with a true same-direction / opposite-direction revisit among the database keyframes.
   size_t queries_with_revisit = 0;
   size_t queries_with_opposite_revisit = 0;
