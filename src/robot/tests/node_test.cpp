@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <map>
 #include <memory>
 
@@ -185,6 +187,56 @@ TEST(RobotNode, RestartedRobotCatchesUpWithoutLossOrDuplicates) {
   ASSERT_TRUE(Store::Open((team.out_dir / "robot1.log").string(), {}, &s).ok());
   EXPECT_EQ(s.duplicates, 0u);
   EXPECT_LT(MaxDifferenceToRunTeam(mission, team), 0.5);
+}
+
+}  // namespace
+}  // namespace chorus::robot
+
+namespace chorus::robot {
+namespace {
+
+TEST(RobotMission, LoadsTheRobotsShareAndNamesBadRows) {
+  const sim::Mission mission = SmallMission();
+  const fs::path dir = testing::MakeTempDir("robot-mission");
+  ASSERT_TRUE(sim::WriteMission(mission, dir.string()).ok());
+  size_t detects = 0, receives = 0, poses = 0;
+  for (uint32_t r = 0; r < 3; ++r) {
+    auto m = LoadRobotMission(dir.string(), RobotId(r));
+    ASSERT_TRUE(m.ok()) << m.status().ToString();
+    detects += m->detects.size();
+    receives += m->receives.size();
+    poses += m->poses.size();
+    for (const MissionLoopClosure& lc : m->detects) EXPECT_EQ(lc.record.detector, RobotId(r));
+  }
+  EXPECT_EQ(poses, mission.graph.poses.size());
+  EXPECT_EQ(detects, mission.loop_closures.size());  // each found by exactly one robot
+  EXPECT_EQ(receives, mission.graph.NumInterRobot());
+  EXPECT_EQ(LoadRobotMission(dir.string(), RobotId(7)).status().code(), StatusCode::kNotFound);
+
+  // A row that does not match its edge, and a malformed number: errors name file and line.
+  const fs::path csv = dir / "loop_closures.csv";
+  std::ifstream in(csv);
+  std::string header, first, rest((std::istreambuf_iterator<char>(in)), {});
+  in.close();
+  std::istringstream all(rest);
+  std::getline(all, header);
+  std::getline(all, first);
+  {
+    std::ofstream out(csv);
+    out << header << "\n" << first.substr(0, first.find(',')) << ",0,0,0,1,inlier,0,-1,1.0\n";
+  }
+  auto bad = LoadRobotMission(dir.string(), RobotId(0));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("loop_closures.csv"), std::string::npos)
+      << bad.status().ToString();
+  {
+    std::ofstream out(csv);
+    out << header << "\n0,0,0,1,x,inlier,0,-1,1.0\n";
+  }
+  bad = LoadRobotMission(dir.string(), RobotId(0));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("loop_closures.csv:2"), std::string::npos)
+      << bad.status().ToString();
 }
 
 }  // namespace
