@@ -238,18 +238,25 @@ Result<LandmarkWorld> LandmarkWorld::Build(const StreetNetwork& world,
         }
       }
     }
-    // Openings where other segments join.
-    auto clearance = [&](int node) {
-      if (world.incident[size_t(node)].size() <= 1) return 0.0;
-      double w = 0.0;
-      for (int other : world.incident[size_t(node)])
-        if (size_t(other) != si) w = std::max(w, lw.SurfaceOf(other).half_width_m);
-      return w + options.junction_clearance_m;
+    // Openings where other segments join: a wall is cut near an intersection on the side where
+    // another segment leaves (the opposite wall of a T-junction stays); ceiling and floor run on.
+    auto clearance = [&](int node, int side) {
+      double c = 0.0;
+      const Eigen::Vector3d& pn = world.nodes[size_t(node)];
+      for (int other : world.incident[size_t(node)]) {
+        if (size_t(other) == si) continue;
+        const Eigen::Vector3d d = (world.nodes[size_t(world.Other(other, node))] - pn).normalized();
+        if (double(side) * d.dot(n) > 0.3)
+          c = std::max(c, lw.SurfaceOf(other).half_width_m + options.junction_clearance_m);
+      }
+      return c;
     };
-    const double clear_a = clearance(seg.a), clear_b = length - clearance(seg.b);
+    const double clear_a[2] = {clearance(seg.a, 1), clearance(seg.a, -1)};
+    const double clear_b[2] = {length - clearance(seg.b, 1), length - clearance(seg.b, -1)};
     for (size_t i = 0; i < local.size(); ++i) {
       const LocalLandmark& l = local[i];
-      if (l.s < clear_a || l.s > clear_b || l.s < 0.0 || l.s > length) continue;
+      if (l.s < 0.0 || l.s > length) continue;
+      if (l.surface < 2 && (l.s < clear_a[l.surface] || l.s > clear_b[l.surface])) continue;
       Landmark lm;
       lm.p_world = a + l.s * u + l.y * n + l.h * Eigen::Vector3d::UnitZ();
       const Eigen::Vector3d normal_dir = l.surface == 0   ? Eigen::Vector3d(-n)
@@ -267,6 +274,27 @@ Result<LandmarkWorld> LandmarkWorld::Build(const StreetNetwork& world,
       lm.prototype = source[i];
       lw.landmarks_.push_back(lm);
       if (source[i] >= 0) ++lw.summary_.aliased_landmarks;
+    }
+    // Dead ends: a wall across the corridor, facing back into it (seen head-on).
+    for (int node : {seg.a, seg.b}) {
+      if (world.incident[size_t(node)].size() != 1) continue;
+      const bool at_b = node == seg.b;
+      const Eigen::Vector3d inward = at_b ? Eigen::Vector3d(-u) : u;
+      const double expected =
+          2.0 * surface.half_width_m * surface.wall_height_m * surface.density_per_m2;
+      const size_t count = size_t(std::floor(expected + unit(rng)));
+      for (size_t i = 0; i < count; ++i) {
+        Landmark lm;
+        const double y = surface.half_width_m * (2.0 * unit(rng) - 1.0);
+        const double h = surface.wall_height_m * unit(rng);
+        lm.p_world = (at_b ? b : a) + y * n + h * Eigen::Vector3d::UnitZ();
+        lm.view_direction = inward.cast<float>();
+        lm.descriptor = RandomDescriptor(rng);
+        lm.saliency = float(0.2 + 0.8 * unit(rng));
+        lm.angle_deg = float(360.0 * unit(rng));
+        lm.segment = int32_t(si);
+        lw.landmarks_.push_back(lm);
+      }
     }
     if (aliased) ++lw.summary_.aliased_segments;
   }

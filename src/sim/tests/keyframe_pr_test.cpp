@@ -104,17 +104,33 @@ TEST(KeyframePrTest, SmallTunnelsMissions) {
 }
 
 TEST(KeyframePrTest, SmallOutdoorMission) {
-  // Robots 1 and 3 of this mission share streets in the same direction: the true revisits are
-  // verified within 10 cm / 10 degrees; repeated facades match in BoW but mostly fail
+  SimulatorOptions o = SimulatorOptions::FromPreset(Preset::kOutdoor);
+  o.num_robots = 4;
+  o.path_length_m = 300.0;
+  o.starts = StartPlacement::kNear;
+  o.seed = 1;
+  auto m = Simulate(o);
+  ASSERT_TRUE(m.ok());
+  const KeyframeMission k = WithBow(*m, KeyframeSimOptions::FromPreset(Preset::kOutdoor));
+  // Robots 1 and 3 share streets in the same direction: the true revisits are verified within
+  // 10 cm / 10 degrees.
+  const SimPlaceRecognitionReport meet = Check(k, 1, 3);
+  EXPECT_GT(meet.queries_with_revisit, 50u);
+  EXPECT_GT(meet.inliers, 50u);
+  EXPECT_GT(meet.inlier_fraction, 0.5);
+  EXPECT_EQ(meet.bow_matches_opposite, 0u);
+  // Robots 0 and 2 never share a street: repeated facades match in BoW but mostly fail
   // verification.
-  const SimPlaceRecognitionReport outdoor = CheckMission(Preset::kOutdoor, 4, 300.0, 1, 1, 3);
-  EXPECT_GT(outdoor.queries_with_revisit, 50u);
-  EXPECT_GT(outdoor.inliers, 50u);
-  EXPECT_GT(outdoor.inlier_fraction, 0.5);
-  EXPECT_GT(outdoor.bow_matches, outdoor.bow_matches_true_place + 10);
-  EXPECT_LT(WrongPlacesVerified(outdoor), 0.5);
-  EXPECT_EQ(outdoor.bow_matches_opposite, 0u);
-  EXPECT_EQ(outdoor.verified_opposite, 0u);
+  const SimPlaceRecognitionReport apart = Check(k, 0, 2);
+  EXPECT_EQ(apart.queries_with_revisit, 0u);
+  EXPECT_GT(apart.bow_matches, 50u);
+  EXPECT_EQ(apart.inliers, 0u);
+  EXPECT_LT(WrongPlacesVerified(apart), 0.5);
+  // Robots 2 and 3 cross each other's paths in the opposite direction: no match there.
+  const SimPlaceRecognitionReport cross = Check(k, 2, 3);
+  EXPECT_GT(cross.queries_with_opposite_revisit, 50u);
+  EXPECT_EQ(cross.bow_matches_opposite, 0u);
+  EXPECT_EQ(cross.verified_opposite, 0u);
 }
 
 TEST(KeyframePrTest, RejectsBadInput) {

@@ -29,6 +29,8 @@ TEST(LandmarkWorldTest, OppositeDirectionsSeeDisjointLandmarks) {
   std::set<uint32_t> ahead, behind;
   for (uint32_t i : forward) {
     const Landmark& l = world->landmarks()[i];
+    // Within ~1 m of the camera both families face it (head-on); a camera never sees them.
+    if (std::abs(l.p_world.x() - 30.0) < 1.0) continue;
     (l.p_world.x() > 30.0 ? ahead : behind).insert(i);
   }
   // A landmark ahead (seen when driving +x) faces -x; one behind (seen driving -x) faces +x.
@@ -39,7 +41,7 @@ TEST(LandmarkWorldTest, OppositeDirectionsSeeDisjointLandmarks) {
   world->Candidates(Eigen::Vector3d(45.0, 0.0, 0.5), 0, 20.0, &backward);
   size_t common_opposite = 0;
   for (uint32_t i : backward)
-    if (world->landmarks()[i].p_world.x() < 45.0 && ahead.count(i)) ++common_opposite;
+    if (world->landmarks()[i].p_world.x() < 44.0 && ahead.count(i)) ++common_opposite;
   EXPECT_EQ(common_opposite, 0u);
 }
 

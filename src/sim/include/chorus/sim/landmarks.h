@@ -17,6 +17,9 @@
 // passes (or nearly passes) geometric verification with a wrong relative pose, as in the
 // Kimera-Multi tunnels. The fraction of aliased segments is the aliasing strength.
 //
+// Dead ends (intersections with a single segment) are closed by a wall across the corridor,
+// seen head-on.
+//
 // Occlusion (approximate): a camera on a segment sees the landmarks of that segment, and those of
 // the segments meeting at its two intersections only through the junction (the sight line passes
 // near the intersection). Everything is deterministic for a seed.
@@ -60,19 +63,21 @@ struct LandmarkWorldOptions {
   SurfaceOptions upper;
   SurfaceOptions lower;
   // Preferred viewing direction: the surface normal tilted by this towards +-the street direction,
-  // degrees in [0, 90). With view_cone_half_angle_deg <= view_tilt_deg the two travel directions
-  // see disjoint landmark sets.
-  double view_tilt_deg = 55.0;
+  // degrees in [0, 90). The two families overlap within view_cone_half_angle_deg -
+  // view_tilt_deg of the normal (a wall seen head-on shows both); a forward camera sees side
+  // walls from more than 90 - (horizontal half field of view) = 50 degrees off their normal, so
+  // the two travel directions see disjoint sets.
+  double view_tilt_deg = 45.0;
   // A landmark is visible when the direction from it to the camera is within this of its
   // preferred direction, degrees in (0, 90].
-  double view_cone_half_angle_deg = 55.0;
+  double view_cone_half_angle_deg = 50.0;
   // Prototype tiles of aliased segments: how many (>= 1) and how long, metres (> 0).
   int prototypes = 3;
   double tile_length_m = 6.0;
   // Bits flipped in a copied landmark's descriptor, uniform in [0, max], in [0, 256].
   int copy_max_flipped_bits = 3;
-  // Landmarks closer than this to an intersection joining other segments are left out (the wall
-  // has an opening there), metres (>= 0); scaled by nothing, applied after half_width_m.
+  // Wall landmarks closer than the joining segment's half width plus this to an intersection,
+  // on the side where that segment leaves, are left out (the wall has an opening), metres >= 0.
   double junction_clearance_m = 0.5;
 
   bool IsValid(std::string* why) const;
