@@ -365,7 +365,17 @@ Status RobotNode::Step(double mission_s, double now_s) {
   CHORUS_RETURN_IF_ERROR(HandleLoopClosures(mission_s));
   CHORUS_RETURN_IF_ERROR(HandleAcks(mission_s));
   HandleStates();
+  // A robot that just became reachable (back from a disconnection or a restart) first gets
+  // what the transport still holds for it; copies follow only a resend period later.
+  std::set<RobotId> newly_reachable;
+  for (RobotId r : link_->reachable())
+    if (!was_reachable_.count(r)) newly_reachable.insert(r);
+  was_reachable_ = link_->reachable();
   for (auto& [id, sent_s] : last_sent_s_) {
+    const LoopClosureRecord& lc = store_->contents().loop_closures.at(id);
+    const RobotId to = lc.measurement.from.robot == mission_.robot ? lc.measurement.to.robot
+                                                                   : lc.measurement.from.robot;
+    if (std::isfinite(sent_s) && newly_reachable.count(to)) sent_s = now_s;
     if (now_s - sent_s < options_.resend_period_s) continue;
     const LoopClosureRecord& rec = store_->contents().loop_closures.at(id);
     const Measurement& m = rec.measurement;

@@ -133,6 +133,7 @@ class RobotNode {
   std::set<uint64_t> expected_;  // mission_.receives not yet stored
   std::map<RobotId, bool> peer_complete_;
   std::map<RobotId, bool> peer_in_round_;
+  std::set<RobotId> was_reachable_;  // the back-end link's reachable set at the last Step
   double next_checkpoint_s_ = 0.0, next_state_s_ = 0.0;
   double quiet_since_s_ = 0.0;
   size_t rounds_seen_ = 0;
