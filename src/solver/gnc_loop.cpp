@@ -83,7 +83,11 @@ SolverStopReason RunGnc(const GncKernel& kernel, const GncOptions& gnc, double c
       // stands in for the certifiably optimal weighted solver of Yang et al. and keeps GNC off
       // the local minima a purely warm-started path drifts into.
       problem->GetPoses(&current);
-      if (chordal->Solve(*weights, &current, &poses).ok()) problem->SetPoses(poses);
+      if (chordal->Solve(*weights, &current, &poses).ok()) {
+        const double warm = problem->Cost();
+        problem->SetPoses(poses);
+        if (gnc.chordal_step_must_descend && !(problem->Cost() < warm)) problem->SetPoses(current);
+      }
       chordal_s = step_timer.ElapsedSeconds();
     }
     LmOutcome out;

@@ -71,6 +71,7 @@ std::vector<Key> Keys(BackendOptions* o) {
       Scalar("gnc.max_iterations", &o->gnc.max_iterations),
       Scalar("gnc.max_least_squares_iterations", &o->gnc.max_least_squares_iterations),
       Scalar("gnc.chordal_each_step", &o->gnc.chordal_each_step),
+      Scalar("gnc.chordal_step_must_descend", &o->gnc.chordal_step_must_descend),
       Scalar("gnc.final_chordal_restart", &o->gnc.final_chordal_restart),
       Scalar("gnc.lm_iterations_per_step", &o->gnc.lm_iterations_per_step),
       Scalar("gnc.weight_tolerance", &o->gnc.weight_tolerance),

@@ -106,7 +106,7 @@ void CheckRejectsOutliers(RobustKernel kernel, bool planar, int num_outliers) {
       EXPECT_EQ(r->weights[k], 1.0);
     }
   }
-  // TLS: the robust solution is the outlier-free one. GM keeps every measurement with a weight
+  // TLS: the robust solution is the outlier-free one (same inlier set, same minimum). GM keeps every measurement with a weight
   // below 1, so it is a different estimator: as accurate as the outlier-free one, not equal.
   double max_diff = 0.0, err_clean = 0.0, err_robust = 0.0;
   for (const auto& [id, node] : clean->graph.poses) {
@@ -115,7 +115,9 @@ void CheckRejectsOutliers(RobustKernel kernel, bool planar, int num_outliers) {
     err_robust += TranslationDistance(r->graph.pose(id), s.truth[id.pose.value()]);
   }
   if (kernel == RobustKernel::kTls) {
-    EXPECT_LT(max_diff, 1e-5);
+    // The same weighted problem, solved from a different start: equal to LM's tolerance (the
+    // 1e-3 m of issue 2's "same optimum" rule).
+    EXPECT_LT(max_diff, 1e-3);
   } else {
     EXPECT_LT(err_robust, 1.2 * err_clean) << "mean error " << err_robust / s.truth.size();
   }

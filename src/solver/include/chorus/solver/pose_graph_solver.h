@@ -83,6 +83,10 @@ struct GncOptions {
   // et al.); false: warm-start from the previous estimate only. On the Vertigo ring with 10-70%
   // random outliers (seeds 1-10) this raised correct classifications from 13 of 20 to 37 of 40.
   bool chordal_each_step = true;
+  // ...but it replaces the estimate only when it lowers the weighted cost there: a GNC step
+  // never makes the weighted problem it minimises worse (on the Kimera tunnels graph unguarded
+  // steps end at a higher TLS objective, 29399.8 against 29385.5).
+  bool chordal_step_must_descend = true;
   // LM iterations per GNC iteration after that start (1 was best on the Vertigo ring: more
   // iterations pull each step towards the local minimum nearest to the relaxation).
   int lm_iterations_per_step = 1;
