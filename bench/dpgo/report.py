@@ -92,9 +92,10 @@ if k:
       " both hold the loop closures outside the drift gate at weight 0 until mu >= 1.")
     kn = load("kimera-nochordal.json")
     if kn:
-        p("The centralized GNC also solves the weighted chordal relaxation before every step"
-          " (`gnc.chordal_each_step`), which the distributed one cannot do. Without it"
-          " (`bench/dpgo/nochordal.yaml`) the two are the same algorithm:")
+        p("The centralized GNC can also step to the weighted chordal relaxation at each GNC"
+          " iteration (`gnc.chordal_each_step`, taken only when it lowers the weighted cost:"
+          " `gnc.chordal_step_must_descend`), which the distributed one cannot do. With and"
+          " without those steps (`bench/dpgo/nochordal.yaml`):")
         p("")
         p(f"`{cmd('kimera-nochordal')}`")
         p("")
@@ -107,9 +108,8 @@ if k:
               f" {j['rmse_to_reference_m']:.3g} m | {100 * j['decision_agreement']:.2f}% |"
               f" {ref['time_s']:.2f} s |")
         p("")
-        p(f"The distributed result ({r['inliers']} loop closures kept) is the second reference's"
-          " answer, whose TLS objective (0.5 sum of min(r2, c2) over loop closures plus the odometry"
-          " terms) is the lower one.")
+        p("TLS objective: 0.5 sum of min(r2, c2) over loop closures plus the odometry terms, what"
+          " GNC-TLS minimises (lower is better).")
         p("")
 
 # 2. Hang.
