@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "byte_io.h"
+#include "chorus/common/byte_io.h"
 #include "chorus/graph/pose_graph.h"
 
 namespace chorus::frontend {
@@ -11,7 +11,7 @@ namespace {
 constexpr uint8_t kMagic[4] = {'C', 'H', 'F', 'E'};
 constexpr size_t kHeaderBytes = 6;
 
-// Counts bytes with Writer's interface (EncodedSize without encoding).
+// Counts bytes with ByteWriter's interface (EncodedSize without encoding).
 class Sizer {
  public:
   void U8(uint8_t) { n_ += 1; }
@@ -209,7 +209,7 @@ class Parser {
   const std::string& where() const { return where_; }
 
  private:
-  Reader r_;
+  ByteReader r_;
   std::string where_;
 };
 
@@ -350,7 +350,7 @@ TopicSpec TopicOf(const Message& message) {
 }
 
 std::vector<uint8_t> Encode(const Message& message) {
-  Writer w(EncodedSize(message));
+  ByteWriter w(EncodedSize(message));
   PutMessage(w, message);
   return w.Finish();
 }
@@ -376,7 +376,7 @@ Result<Message> Decode(std::span<const uint8_t> bytes, const std::string& source
   const size_t n = bytes.size() - 4;
   uint32_t stored = 0;
   for (int i = 0; i < 4; ++i) stored |= static_cast<uint32_t>(bytes[n + i]) << (8 * i);
-  if (stored != Crc32(bytes.data(), n)) return ParseError(where + ": CRC mismatch");
+  if (stored != ByteWriter::Crc32(bytes.data(), n)) return ParseError(where + ": CRC mismatch");
   const size_t type = bytes[5];
   Parser p(bytes.subspan(kHeaderBytes, n - kHeaderBytes), where + " (" + MessageName(type) + ")");
   Result<Message> m = DecodeAlternative<0>(type, p);

@@ -1,6 +1,6 @@
 #include "chorus/sim/keyframe_stream.h"
 
-#include <zlib.h>
+#include "chorus/common/byte_io.h"
 
 #include <cstring>
 #include <filesystem>
@@ -14,17 +14,6 @@ constexpr uint16_t kVersion = 1;
 constexpr size_t kHeaderBytes = 16;
 constexpr uint32_t kMaxPayload = 1u << 28;
 constexpr size_t kPoseBytes = 7 * 8;
-
-uint32_t Crc32(const uint8_t* p, size_t n) {
-  uLong crc = crc32(0L, Z_NULL, 0);
-  while (n > 0) {
-    const uInt chunk = uInt(std::min<size_t>(n, 1u << 30));
-    crc = crc32(crc, p, chunk);
-    p += chunk;
-    n -= chunk;
-  }
-  return uint32_t(crc);
-}
 
 void PutU16(std::vector<uint8_t>* b, uint16_t v) {
   for (int i = 0; i < 2; ++i) b->push_back(uint8_t(v >> (8 * i)));
@@ -92,7 +81,7 @@ Result<KeyframeStreamWriter> KeyframeStreamWriter::Create(const std::string& pat
   PutU16(&h, kVersion);
   PutU16(&h, 0);
   PutU32(&h, robot.value());
-  PutU32(&h, Crc32(h.data(), h.size()));
+  PutU32(&h, ByteWriter::Crc32(h.data(), h.size()));
   if (std::fwrite(h.data(), 1, h.size(), w.file_.get()) != h.size())
     return IoError("write to " + path + " failed (header)");
   w.offset_ = h.size();
@@ -120,7 +109,7 @@ Status KeyframeStreamWriter::Append(const vision::Keyframe& keyframe, const Pose
   const size_t payload = rec.size() - 4;
   if (payload > kMaxPayload) return InvalidArgument(where + ": keyframe too large for a record");
   for (int i = 0; i < 4; ++i) rec[size_t(i)] = uint8_t(uint32_t(payload) >> (8 * i));
-  PutU32(&rec, Crc32(rec.data() + 4, payload));
+  PutU32(&rec, ByteWriter::Crc32(rec.data() + 4, payload));
   if (std::fwrite(rec.data(), 1, rec.size(), file_.get()) != rec.size())
     return IoError("write to " + where + " failed");
   offset_ += rec.size();
@@ -135,7 +124,7 @@ Status KeyframeStreamWriter::Close() {
   std::vector<uint8_t> count;
   PutU64(&count, records_);
   end.insert(end.end(), count.begin(), count.end());
-  PutU32(&end, Crc32(count.data(), count.size()));
+  PutU32(&end, ByteWriter::Crc32(count.data(), count.size()));
   const bool wrote = std::fwrite(end.data(), 1, end.size(), file_.get()) == end.size();
   const bool flushed = std::fflush(file_.get()) == 0;
   const bool closed = std::fclose(file_.release()) == 0;
@@ -153,7 +142,7 @@ Result<KeyframeStreamReader> KeyframeStreamReader::Open(const std::string& path)
   if (std::fread(h, 1, kHeaderBytes, r.file_.get()) != kHeaderBytes)
     return ParseError(path + ": too short for a keyframe stream header (16 bytes)");
   if (std::memcmp(h, kMagic, 4) != 0) return ParseError(path + ": not a keyframe stream (magic)");
-  if (uint32_t(GetLe(h + 12, 4)) != Crc32(h, 12))
+  if (uint32_t(GetLe(h + 12, 4)) != ByteWriter::Crc32(h, 12))
     return ParseError(path + ": header checksum mismatch");
   const uint16_t version = uint16_t(GetLe(h + 4, 2));
   if (version != kVersion)
@@ -193,7 +182,7 @@ Result<bool> KeyframeStreamReader::Next(KeyframeRecord* out) {
     uint8_t end[12];
     if (std::fread(end, 1, 12, file_.get()) != 12)
       return Fail(ParseError(where + ": truncated end marker"));
-    if (uint32_t(GetLe(end + 8, 4)) != Crc32(end, 8))
+    if (uint32_t(GetLe(end + 8, 4)) != ByteWriter::Crc32(end, 8))
       return Fail(ParseError(where + ": end marker checksum mismatch"));
     const uint64_t count = GetLe(end, 8);
     if (count != records_)
@@ -214,7 +203,7 @@ Result<bool> KeyframeStreamReader::Next(KeyframeRecord* out) {
   uint8_t crc[4];
   if (std::fread(crc, 1, 4, file_.get()) != 4)
     return Fail(ParseError(where + ": truncated record checksum"));
-  if (uint32_t(GetLe(crc, 4)) != Crc32(payload_.data(), length))
+  if (uint32_t(GetLe(crc, 4)) != ByteWriter::Crc32(payload_.data(), length))
     return Fail(ParseError(where + ": record checksum mismatch (corrupt)"));
   KeyframeRecord rec;
   if (!GetPose(payload_.data(), &rec.T_odom_body))

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <limits>
 
-#include "byte_io.h"
+#include "chorus/common/byte_io.h"
 
 namespace chorus::vision {
 

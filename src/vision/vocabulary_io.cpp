@@ -12,7 +12,7 @@
 #include <filesystem>
 #include <fstream>
 
-#include "byte_io.h"
+#include "chorus/common/byte_io.h"
 #include "chorus/vision/vocabulary.h"
 
 namespace chorus::vision {

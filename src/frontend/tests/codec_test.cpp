@@ -5,7 +5,7 @@
 #include <cmath>
 #include <random>
 
-#include "byte_io.h"
+#include "chorus/common/byte_io.h"
 
 namespace chorus::frontend {
 namespace {
@@ -54,7 +54,7 @@ std::vector<Message> Samples() {
 // Rewrites the trailing CRC after tampering, so the content checks (not the CRC) must catch it.
 std::vector<uint8_t> Recrc(std::vector<uint8_t> b) {
   const size_t n = b.size() - 4;
-  const uint32_t c = Crc32(b.data(), n);
+  const uint32_t c = ByteWriter::Crc32(b.data(), n);
   for (int i = 0; i < 4; ++i) b[n + i] = static_cast<uint8_t>(c >> (8 * i));
   return b;
 }

@@ -1,7 +1,8 @@
 #pragma once
-// Private: little-endian binary writer and a bounds-checked reader for Chorus's own formats
-// (vocabularies, keyframes). The reader never reads past its span: every Read* returns false
-// once the bytes run out, and the caller turns that into a Status naming the field.
+// Little-endian binary writer and a bounds-checked reader for Chorus's own formats
+// (vocabularies, keyframes, front-end messages). The reader never reads past its span: every
+// Read* returns false once the bytes run out, and the caller turns that into a Status naming
+// the field. The CRC-32 is zlib's: users link ZLIB::ZLIB.
 
 #include <zlib.h>
 
@@ -11,10 +12,11 @@
 #include <string>
 #include <vector>
 
-namespace chorus::vision {
+namespace chorus {
 
 class ByteWriter {
  public:
+  explicit ByteWriter(size_t reserve = 0) { out_.reserve(reserve); }
   void U8(uint8_t v) { out_.push_back(v); }
   void U16(uint16_t v) { Le(v, 2); }
   void U32(uint32_t v) { Le(v, 4); }
@@ -33,6 +35,11 @@ class ByteWriter {
   void Bytes(const uint8_t* p, size_t n) { out_.insert(out_.end(), p, p + n); }
   // Appends the CRC-32 of everything written so far.
   void Crc() { U32(Crc32(out_.data(), out_.size())); }
+  // Appends the CRC-32 and hands over the bytes.
+  std::vector<uint8_t> Finish() {
+    Crc();
+    return std::move(out_);
+  }
   size_t size() const { return out_.size(); }
   std::vector<uint8_t>& bytes() { return out_; }
 
@@ -90,6 +97,12 @@ class ByteReader {
     pos_ += n;
     return true;
   }
+  bool Bytes(std::vector<uint8_t>* out, size_t n) {
+    if (remaining() < n) return false;
+    out->assign(in_.begin() + pos_, in_.begin() + pos_ + n);
+    pos_ += n;
+    return true;
+  }
   // True if at least `count` items of `item_bytes` each could still be read: checks a count
   // read from the input against the bytes actually present before anything is allocated.
   bool CanHold(uint64_t count, uint64_t item_bytes) const {
@@ -122,4 +135,4 @@ inline bool CheckTrailingCrc(std::span<const uint8_t> bytes) {
   return stored == ByteWriter::Crc32(bytes.data(), n);
 }
 
-}  // namespace chorus::vision
+}  // namespace chorus
