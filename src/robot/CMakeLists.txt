@@ -1,8 +1,10 @@
 # Module robot: one robot's process wiring the modules together (durable store, back-end over
 # comms, mission replay).
 chorus_add_library(robot
-  SOURCES records.cpp store.cpp backend_link.cpp mission.cpp node.cpp
-  DEPS chorus::distributed chorus::comms chorus::graph chorus::common)
+  SOURCES records.cpp store.cpp backend_link.cpp mission.cpp node_common.cpp node.cpp
+          keyframe_mission.cpp keyframe_records.cpp keyframe_node.cpp
+  DEPS chorus::frontend chorus::distributed chorus::comms chorus::graph chorus::common
+  PRIVATE_DEPS chorus::sim)
 
 chorus_add_test(test_robot
   SOURCES tests/store_test.cpp tests/backend_link_test.cpp tests/node_test.cpp
@@ -10,3 +12,10 @@ chorus_add_test(test_robot
   DEPS chorus::robot chorus::sim nlohmann_json::nlohmann_json
   LABELS robot)
 target_include_directories(test_robot PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+
+# Keyframe-level nodes on a simulated keyframe mission (the real front-end and back-end).
+chorus_add_test(test_robot_keyframe
+  SOURCES tests/keyframe_node_test.cpp
+  DEPS chorus::robot chorus::sim
+  LABELS robot)
+target_include_directories(test_robot_keyframe PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -99,6 +99,7 @@ Status BackendLink::Step(double now_s) {
     if (ev.kind == comms::PeerEvent::Kind::kRestarted) restarted.insert(ev.robot);
   std::set<RobotId> now;
   for (RobotId r : transport_->Reachable()) now.insert(r);
+  restarted_ = restarted;
   if (!restarted.empty()) {
     stats_.peer_restarts += restarted.size();
     std::set<RobotId> without = now;

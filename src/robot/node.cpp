@@ -5,6 +5,7 @@
 
 #include "bytes.h"
 #include "chorus/common/log.h"
+#include "node_common.h"
 #include "records.h"
 
 namespace chorus::robot {
@@ -12,7 +13,6 @@ namespace {
 
 constexpr const char* kLoopClosureTopic = "robot/loop_closure";
 constexpr const char* kAckTopic = "robot/loop_closure_ack";
-constexpr const char* kStateTopic = "robot/state";
 
 std::vector<uint8_t> EncodeLoopClosureMsg(const LoopClosureRecord& r) {
   ByteWriter w;
@@ -82,19 +82,15 @@ Status RobotNode::Start(double now_s) {
   comms::TopicOptions lc;
   lc.priority = 5;
   lc.max_message_bytes = 4096;
-  comms::TopicOptions state;
-  state.reliability = comms::Reliability::kUnreliableLatest;
-  state.priority = 4;
-  state.max_message_bytes = 256;
   CHORUS_RETURN_IF_ERROR(transport_->RegisterTopic(kLoopClosureTopic, lc));
   CHORUS_RETURN_IF_ERROR(transport_->RegisterTopic(kAckTopic, lc));
-  CHORUS_RETURN_IF_ERROR(transport_->RegisterTopic(kStateTopic, state));
+  team_ = std::make_unique<TeamMonitor>(transport_, mission_.robot, mission_.team,
+                                        options_.state_period_s, options_.settle_s);
+  CHORUS_RETURN_IF_ERROR(team_->Register());
   CHORUS_RETURN_IF_ERROR(Restore(now_s));
   link_ = std::make_unique<BackendLink>(transport_, agent_.get(), options_.link);
   CHORUS_RETURN_IF_ERROR(link_->Start());
-  for (RobotId r : mission_.team)
-    if (r != mission_.robot) peer_complete_[r] = false;
-  quiet_since_s_ = now_s;
+  team_->Start(now_s);
   return Status::Ok();
 }
 
@@ -115,32 +111,11 @@ Status RobotNode::Restore(double now_s) {
   stats_.restored_poses = next_pose_;
   stats_.poses = next_pose_;
 
-  PoseGraph g;
-  g.key_format = KeyFormat::kSymbol;
-  bool global = mission_.robot == RobotId(0);
-  std::map<PoseId, Pose3> estimate;
-  Pose3 T_world_local;
-  if (c.checkpoint && c.checkpoint->in_global_frame) {
-    global = true;
-    T_world_local = c.checkpoint->T_world_local;
-    for (const auto& [id, T] : c.checkpoint->poses) estimate[id] = T;
-    stats_.restored_checkpoint = true;
-  }
-  for (size_t k = 0; k < next_pose_; ++k) {
-    const OdometryRecord& rec = c.odometry.at(mission_.poses[k].pose);
-    const GlobalPoseId id(mission_.robot, rec.pose);
-    Pose3 T = rec.T_odom_body;
-    if (global) {
-      auto it = estimate.find(rec.pose);
-      if (it != estimate.end()) T = it->second;
-      else if (k > 0 && rec.edge)  // after the checkpoint: chain the odometry
-        T = g.poses.at(GlobalPoseId(mission_.robot, mission_.poses[k - 1].pose)).T_world_body *
-            rec.edge->T_from_to;
-      else T = T_world_local * rec.T_odom_body;
-    }
-    g.poses[id] = {T, rec.t_ns};
-    if (rec.edge) g.measurements.push_back(*rec.edge);
-  }
+  std::vector<const OdometryRecord*> chain;
+  for (size_t k = 0; k < next_pose_; ++k) chain.push_back(&c.odometry.at(mission_.poses[k].pose));
+  bool global = false;
+  PoseGraph g = RestoredGraph(mission_.robot, chain, c.checkpoint, &global,
+                              &stats_.restored_checkpoint);
   for (uint64_t id : c.loop_closure_order) {
     const LoopClosureRecord& rec = c.loop_closures.at(id);
     const Measurement& m = rec.measurement;
@@ -192,27 +167,10 @@ Status RobotNode::AddDue(double mission_s) {
 
 Status RobotNode::FlushToAgent() {
   if (agent_->in_round()) return Status::Ok();  // the agent takes additions between rounds
-  const GlobalPoseId first(mission_.robot, mission_.poses.empty() ? PoseId(0)
-                                                                   : mission_.poses[0].pose);
   for (; agent_poses_ < next_pose_; ++agent_poses_) {
-    const OdometryRecord& rec = mission_.poses[agent_poses_];
-    const GlobalPoseId id(mission_.robot, rec.pose);
-    Pose3 T_arg = rec.T_odom_body;
-    if (agent_->in_global_frame() && agent_poses_ > 0 && rec.edge) {
-      // Continue from the back-end's latest estimate of the previous pose (AddPose maps its
-      // argument through T_world_local).
-      const GlobalPoseId prev(mission_.robot, mission_.poses[agent_poses_ - 1].pose);
-      T_arg = agent_->T_world_local().Inverse() * agent_->graph().pose(prev) * rec.edge->T_from_to;
-    }
-    if (agent_poses_ == 0 && !agent_->graph().HasPose(first)) {
-      PoseGraph g;
-      g.key_format = KeyFormat::kSymbol;
-      g.poses[id] = {rec.T_odom_body, rec.t_ns};
-      CHORUS_RETURN_IF_ERROR(agent_->SetGraph(g, mission_.robot == RobotId(0)));
-      continue;
-    }
-    CHORUS_RETURN_IF_ERROR(agent_->AddPose(id, T_arg, rec.t_ns));
-    if (rec.edge) CHORUS_RETURN_IF_ERROR(agent_->AddMeasurement(*rec.edge));
+    const OdometryRecord* prev = agent_poses_ > 0 ? &mission_.poses[agent_poses_ - 1] : nullptr;
+    CHORUS_RETURN_IF_ERROR(
+        AddChainPose(agent_.get(), mission_.robot, mission_.poses[agent_poses_], prev));
   }
   std::vector<Measurement> waiting;
   for (const Measurement& m : pending_) {
@@ -311,30 +269,10 @@ Status RobotNode::HandleAcks(double mission_s) {
   return Status::Ok();
 }
 
-void RobotNode::HandleStates() {
-  for (const comms::Message& msg : transport_->TakeMessages(kStateTopic)) {
-    if (msg.payload.size() != 2 || msg.payload[0] > 1 || msg.payload[1] > 1 ||
-        !peer_complete_.count(msg.origin)) {
-      ++stats_.rejected_messages;
-      stats_.last_error = "robot " + std::to_string(msg.origin.value()) + " on topic " +
-                          kStateTopic + ": malformed state";
-      continue;
-    }
-    peer_complete_[msg.origin] = msg.payload[0] == 1;
-    peer_in_round_[msg.origin] = msg.payload[1] == 1;
-  }
-}
-
 Status RobotNode::MaybeCheckpoint(double now_s, double mission_s) {
   if (now_s < next_checkpoint_s_ || agent_->in_round()) return Status::Ok();
   next_checkpoint_s_ = now_s + options_.checkpoint_period_s;
-  CheckpointRecord cp;
-  cp.t_ns = static_cast<int64_t>(mission_s * 1e9);
-  cp.in_global_frame = agent_->in_global_frame();
-  cp.T_world_local = agent_->T_world_local();
-  for (const auto& [id, node] : agent_->graph().poses)
-    if (id.robot == mission_.robot) cp.poses.emplace_back(id.pose, node.T_world_body);
-  CHORUS_RETURN_IF_ERROR(store_->AppendCheckpoint(cp));
+  CHORUS_RETURN_IF_ERROR(store_->AppendCheckpoint(MakeCheckpoint(*agent_, mission_.robot, mission_s)));
   ++stats_.checkpoints;
   return Status::Ok();
 }
@@ -345,18 +283,8 @@ bool RobotNode::MissionComplete() const {
          agent_poses_ == next_pose_;
 }
 
-void RobotNode::UpdateDone(double now_s) {
-  if (stop_reason_ == NodeStopReason::kTeamDone) return;  // final: the run ends here
-  bool busy = agent_->in_round() || !MissionComplete();
-  for (const auto& [r, c] : peer_complete_) busy = busy || !c;
-  for (const auto& [r, b] : peer_in_round_) busy = busy || b;
-  const size_t rounds = agent_->led_rounds().size();
-  if (busy || rounds != rounds_seen_) {
-    quiet_since_s_ = now_s;
-    rounds_seen_ = rounds;
-  } else if (now_s - quiet_since_s_ >= options_.settle_s) {
-    stop_reason_ = NodeStopReason::kTeamDone;
-  }
+NodeStopReason RobotNode::stop_reason() const {
+  return team_ ? team_->stop_reason() : NodeStopReason::kRunning;
 }
 
 Status RobotNode::Step(double mission_s, double now_s) {
@@ -364,7 +292,7 @@ Status RobotNode::Step(double mission_s, double now_s) {
   CHORUS_RETURN_IF_ERROR(AddDue(mission_s));
   CHORUS_RETURN_IF_ERROR(HandleLoopClosures(mission_s));
   CHORUS_RETURN_IF_ERROR(HandleAcks(mission_s));
-  HandleStates();
+  team_->HandleStates(&stats_.rejected_messages, &stats_.last_error);
   // A robot that just became reachable (back from a disconnection or a restart) first gets
   // what the transport still holds for it; copies follow only a resend period later.
   std::set<RobotId> newly_reachable;
@@ -398,40 +326,16 @@ Status RobotNode::Step(double mission_s, double now_s) {
     events_.push_back(std::move(e));
   }
   CHORUS_RETURN_IF_ERROR(MaybeCheckpoint(now_s, mission_s));
-  if (now_s >= next_state_s_) {
-    next_state_s_ = now_s + options_.state_period_s;
-    const std::vector<uint8_t> state{static_cast<uint8_t>(MissionComplete() ? 1 : 0),
-                                     static_cast<uint8_t>(agent_->in_round() ? 1 : 0)};
-    auto r = transport_->Publish(kStateTopic, comms::kAllRobots, state);
-    if (!r.ok()) return r.status();
-  }
-  UpdateDone(now_s);
+  CHORUS_RETURN_IF_ERROR(team_->MaybeBroadcast(now_s, MissionComplete(), agent_->in_round()));
+  team_->Update(now_s, MissionComplete(), agent_->in_round(), agent_->led_rounds().size());
   return Status::Ok();
 }
 
 PoseGraph RobotNode::Graph() const {
-  const PoseGraph& a = agent_->graph();
-  PoseGraph g;
-  g.key_format = KeyFormat::kSymbol;
-  for (const auto& [id, node] : a.poses)
-    if (id.robot == mission_.robot) g.poses[id] = node;
-  for (const Measurement& m : a.measurements) {
-    g.measurements.push_back(m);
-    for (const GlobalPoseId& p : {m.from, m.to}) {
-      if (g.HasPose(p)) continue;
-      auto it = a.poses.find(p);
-      if (it != a.poses.end()) {
-        g.poses[p] = it->second;
-      } else {  // a neighbour's pose the back-end has not heard of: placed by the measurement
-        const bool own_from = m.from.robot == mission_.robot;
-        const Pose3& T_own = a.pose(own_from ? m.from : m.to);
-        g.poses[p] = {own_from ? T_own * m.T_from_to : T_own * m.T_from_to.Inverse(), kNoTimestamp};
-      }
-    }
-  }
+  std::optional<GlobalPoseId> fixed;
   if (mission_.robot == RobotId(0) && !mission_.poses.empty())
-    g.fixed.insert(GlobalPoseId(mission_.robot, mission_.poses[0].pose));
-  return g;
+    fixed = GlobalPoseId(mission_.robot, mission_.poses[0].pose);
+  return NodeGraph(*agent_, mission_.robot, fixed);
 }
 
 Trajectory RobotNode::OwnTrajectory() const { return TrajectoryOf(agent_->graph(), mission_.robot); }

@@ -68,6 +68,8 @@ class BackendLink {
 
   const BackendLinkStats& stats() const { return stats_; }
   const std::set<RobotId>& reachable() const { return reachable_; }
+  // Robots whose process restarted (transport kRestarted events) seen by the last Step.
+  const std::set<RobotId>& restarted() const { return restarted_; }
 
  private:
   void Receive(double now_s);
@@ -78,6 +80,7 @@ class BackendLink {
   BackendLinkOptions options_;
   bool started_ = false;
   std::set<RobotId> reachable_;
+  std::set<RobotId> restarted_;
   BackendLinkStats stats_;
 };
 

@@ -129,6 +129,10 @@ struct KeyframeNodeOptions {
   // Largest front-end message accepted on each topic, bytes (a keyframe response carries one
   // encoded keyframe: 300 features are ~30 kB).
   size_t max_frontend_message_bytes = 4u << 20;
+  // ...except on the unreliable BoW topic, whose messages travel as one frame each (not
+  // chunked), so they must fit the transport's max_frame_body_bytes: a batch of 16 vectors of
+  // 300 words is ~60 kB. Default 256 KiB.
+  size_t max_bow_message_bytes = 256u << 10;
   // Noise model of the keyframe-level odometry edges.
   KeyframeOdometryNoise odometry;
   // The distributed back-end and its link (topic priority 7).
@@ -149,6 +153,8 @@ struct KeyframeNodeOptions {
 };
 
 struct KeyframeNodeStats {
+  // frontend.place.recent_keyframes_excluded in effect (from recent_excluded_distance_m).
+  uint64_t recent_keyframes_excluded = 0;
   uint64_t keyframes = 0;     // own keyframes added (restored ones included)
   uint64_t coarse_nodes = 0;  // own coarse nodes (restored ones included)
   uint64_t coarse_nodes_in_backend = 0;
@@ -161,13 +167,13 @@ struct KeyframeNodeStats {
   // Restored from the store at Start.
   uint64_t restored_keyframes = 0, restored_loop_closures = 0, restored_acks = 0;
   bool restored_checkpoint = false;
-  uint64_t peer_restarts = 0;            // kRestarted events seen
-  uint64_t rejected_messages = 0;        // front-end drops (malformed, inconsistent, ...)
-  uint64_t rejected_states = 0;          // malformed "robot/state" messages
-  uint64_t publish_failures = 0;         // front-end envelopes the transport refused
-  uint64_t frontend_bytes_sent = 0;      // encoded front-end envelopes published
-  std::string last_error;                // the last rejected message: why, origin and topic
-  frontend::FrontendStats frontend;      // the front-end's stats at the last Step
+  uint64_t peer_restarts = 0;        // kRestarted events seen
+  uint64_t rejected_messages = 0;    // front-end drops (malformed, inconsistent, ...)
+  uint64_t rejected_states = 0;      // malformed "robot/state" messages
+  uint64_t publish_failures = 0;     // front-end envelopes the transport refused
+  uint64_t frontend_bytes_sent = 0;  // encoded front-end envelopes published
+  std::string last_error;            // the last rejected message: why, origin and topic
+  frontend::FrontendStats frontend;  // the front-end's stats at the last Step
 };
 
 // Something to log (JSON lines in the app).
@@ -178,11 +184,11 @@ struct KeyframeNodeEvent {
     kRoundEnded,        // a back-end round this robot led ended
   };
   Kind kind = Kind::kLoopClosure;
-  double t_s = 0.0;                   // mission time
-  frontend::LoopClosure loop_closure; // kLoopClosure / kLoopClosureAcked
-  bool internal = false;              // kLoopClosure: inside one coarse node (not in the graph)
-  Measurement coarse;                 // kLoopClosure, not internal: the coarse measurement
-  distributed::RoundSummary round;    // kRoundEnded
+  double t_s = 0.0;                    // mission time
+  frontend::LoopClosure loop_closure;  // kLoopClosure / kLoopClosureAcked
+  bool internal = false;               // kLoopClosure: inside one coarse node (not in the graph)
+  Measurement coarse;                  // kLoopClosure, not internal: the coarse measurement
+  distributed::RoundSummary round;     // kRoundEnded
 };
 const char* ToString(KeyframeNodeEvent::Kind kind);
 
@@ -230,16 +236,16 @@ class KeyframeNode {
   // Every loop closure of the front-end (restored ones included), by id.
   const std::map<frontend::LoopClosureId, frontend::LoopClosure>& loop_closures() const;
   // Ids of the loop closures whose coarse measurement is in the back-end's graph.
-  const std::set<frontend::LoopClosureId>& loop_closures_in_backend() const {
-    return in_backend_;
-  }
+  const std::set<frontend::LoopClosureId>& loop_closures_in_backend() const { return in_backend_; }
   std::vector<KeyframeNodeEvent> TakeEvents();
 
  private:
   Status Restore(double now_s);
   Status AddDue(double mission_s, double now_s);
-  // Keyframe `index` of the mission into the front-end and the coarse graph (store: `append`).
-  Status AddKeyframe(size_t index, double now_s, bool append);
+  // An own keyframe into the front-end and the coarse graph (`edge`: keyframe-level odometry
+  // from the previous keyframe).
+  Status AddKeyframe(vision::Keyframe keyframe, const Pose3& T_odom_body,
+                     const std::optional<Measurement>& edge, double now_s);
   void OnLoopClosure(const frontend::LoopClosure& lc, double mission_s, bool restored);
   Status HandleFrontendMessages(double now_s);
   Status StoreLoopClosures(double mission_s);
@@ -256,12 +262,13 @@ class KeyframeNode {
   std::unique_ptr<distributed::Agent> agent_;
   std::unique_ptr<BackendLink> link_;
   std::unique_ptr<TeamMonitor> team_;
-  size_t next_keyframe_ = 0;                 // index into mission_.keyframes
-  std::vector<OdometryRecord> nodes_;        // own coarse nodes (pose = node index)
-  size_t agent_nodes_ = 0;                   // nodes_ handed to the agent
+  size_t next_keyframe_ = 0;           // index into mission_.keyframes
+  std::vector<OdometryRecord> nodes_;  // own coarse nodes (pose = node index)
+  size_t agent_nodes_ = 0;             // nodes_ handed to the agent
   std::vector<std::pair<frontend::LoopClosureId, Measurement>> pending_;  // not yet in the agent
   std::set<frontend::LoopClosureId> in_backend_;
   std::set<frontend::LoopClosureId> acked_;  // acknowledgements stored
+  uint64_t acks_seen_ = 0;                   // front-end's loop_closures_acked at the last scan
   std::map<RobotId, double> held_until_s_;   // restarted peers kept out of the front-end
   std::set<RobotId> frontend_reachable_;
   double next_checkpoint_s_ = 0.0;

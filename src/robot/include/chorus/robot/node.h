@@ -78,6 +78,8 @@ struct NodeEvent {
 };
 const char* ToString(NodeEvent::Kind kind);
 
+class TeamMonitor;  // node_common.h (private)
+
 class RobotNode {
  public:
   // The transport and store must outlive the node.
@@ -96,7 +98,7 @@ class RobotNode {
   // Every own pose and own loop closure added and acknowledged, every expected loop closure
   // received.
   bool MissionComplete() const;
-  NodeStopReason stop_reason() const { return stop_reason_; }
+  NodeStopReason stop_reason() const;
 
   // Own poses (the back-end's estimate, global frame once aligned) with every measurement that
   // touches them; other robots' poses that inter-robot loop closures touch are included at the
@@ -115,9 +117,7 @@ class RobotNode {
   Status FlushToAgent();
   Status HandleLoopClosures(double mission_s);
   Status HandleAcks(double mission_s);
-  void HandleStates();
   Status MaybeCheckpoint(double now_s, double mission_s);
-  void UpdateDone(double now_s);
 
   RobotMission mission_;
   comms::Transport* transport_;
@@ -131,13 +131,9 @@ class RobotNode {
   std::vector<Measurement> pending_;  // stored, not yet handed to the agent
   std::map<uint64_t, double> last_sent_s_;  // unacked inter-robot loop closures
   std::set<uint64_t> expected_;  // mission_.receives not yet stored
-  std::map<RobotId, bool> peer_complete_;
-  std::map<RobotId, bool> peer_in_round_;
   std::set<RobotId> was_reachable_;  // the back-end link's reachable set at the last Step
-  double next_checkpoint_s_ = 0.0, next_state_s_ = 0.0;
-  double quiet_since_s_ = 0.0;
-  size_t rounds_seen_ = 0;
-  NodeStopReason stop_reason_ = NodeStopReason::kRunning;
+  std::unique_ptr<TeamMonitor> team_;  // state broadcast and team-done (node_common.h)
+  double next_checkpoint_s_ = 0.0;
   NodeStats stats_;
   std::vector<NodeEvent> events_;
 };
