@@ -19,3 +19,12 @@ chorus_add_test(test_robot_keyframe
   DEPS chorus::robot chorus::sim
   LABELS robot)
 target_include_directories(test_robot_keyframe PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+
+# Centralized base station (helper G4): robot -> base messages, the BaseStation state machine.
+target_sources(chorus_robot PRIVATE base_messages.cpp base_station.cpp base_station_graph.cpp)
+target_link_libraries(chorus_robot PUBLIC chorus::frontend chorus::vision chorus::solver
+                                   PRIVATE ZLIB::ZLIB)
+chorus_add_test(test_robot_base
+  SOURCES tests/base_messages_test.cpp tests/base_station_test.cpp
+  DEPS chorus::robot chorus::sim ZLIB::ZLIB
+  LABELS robot)

@@ -1,0 +1,199 @@
+// BaseStation: the merged coarse graph, centralized solves, estimates and trajectories.
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+
+#include "base_station_impl.h"
+
+namespace chorus::robot {
+namespace {
+
+// Information of a keyframe-level odometry step under the robots' noise model (the formula of
+// KeyframeOdometryNoise, keyframe_node.h; kept here so the base does not need the node).
+Matrix6d OdometryInformation(const KeyframeOdometryNoise& n, const Pose3& T_from_to) {
+  const double length = T_from_to.t.norm();
+  const double angle = Eigen::AngleAxisd(T_from_to.q).angle();
+  const double st = std::max(n.min_translation_sigma_m, n.translation_sigma_fraction * length);
+  const double yaw2 = n.yaw_sigma_rad_per_sqrt_m * n.yaw_sigma_rad_per_sqrt_m * length;
+  const double rot = n.rotation_sigma_per_rad * angle;
+  const double sr = std::max(n.min_rotation_sigma_rad, std::sqrt(yaw2 + rot * rot));
+  Matrix6d info = Matrix6d::Zero();
+  info.diagonal().head<3>().setConstant(1.0 / (st * st));
+  info.diagonal().tail<3>().setConstant(1.0 / (sr * sr));
+  return info;
+}
+
+}  // namespace
+
+void BaseStation::Impl::AddNodeEdges(RobotId robot, size_t index) {
+  BaseRobot& r = robots.at(robot);
+  const BaseKeyframe& kf = r.keyframes[index];
+  if (index > 0 && r.keyframes[index - 1].anchor.node == kf.anchor.node) return;  // same node
+  changed = true;
+  if (index == 0) return;
+  // The keyframe-level odometry edge that crosses into the new node, mapped to the nodes.
+  const BaseKeyframe& prev = r.keyframes[index - 1];
+  Measurement m;
+  m.from = GlobalPoseId(robot, PoseId(index - 1));
+  m.to = GlobalPoseId(robot, PoseId(index));
+  m.T_from_to = prev.T_odom_body.Inverse() * kf.T_odom_body;
+  m.information = OdometryInformation(options.odometry, m.T_from_to);
+  m.known_inlier = true;
+  edges.push_back({frontend::MapMeasurement(m, prev.anchor, kf.anchor), std::nullopt});
+}
+
+void BaseStation::Impl::AddLoopClosure(const frontend::LoopClosure& lc, double now_s) {
+  BaseStationEvent e;
+  e.kind = BaseStationEvent::Kind::kLoopClosure;
+  e.t_s = now_s;
+  e.loop_closure = lc;
+  if (lc.from_anchor.node == lc.to_anchor.node) {
+    e.internal = true;
+    ++stats.loop_closures_internal;
+  } else {
+    Measurement coarse = frontend::MapMeasurement(lc.measurement, lc.from_anchor, lc.to_anchor);
+    coarse.known_inlier = false;
+    coarse.weight = 1.0;
+    edges.push_back({coarse, lc.id});
+    e.coarse = coarse;
+    changed = true;
+  }
+  events.push_back(std::move(e));
+}
+
+PoseGraph BaseStation::Impl::BuildGraph() const {
+  PoseGraph g;
+  g.key_format = KeyFormat::kSymbol;
+  for (const auto& [id, r] : robots) {
+    const std::vector<Pose3>& nodes = r.coarsener.node_poses();
+    for (size_t k = 0; k < nodes.size(); ++k)
+      g.poses[GlobalPoseId(id, PoseId(k))] = PoseNode{nodes[k], r.node_t_ns[k]};
+  }
+  for (const BaseEdge& e : edges) {
+    g.measurements.push_back(e.measurement);
+    g.measurements.back().weight = 1.0;
+  }
+  const GlobalPoseId first(team.front(), PoseId(0));
+  if (g.HasPose(first)) g.fixed.insert(first);
+  return g;
+}
+
+Status BaseStation::Impl::Solve(double now_s) {
+  changed = false;
+  const PoseGraph g = BuildGraph();
+  if (g.poses.empty()) return Status::Ok();
+  Result<SolveResult> r = SolvePoseGraph(g, solver);
+  if (!r.ok()) {
+    return Status(r.status().code(), "base station: centralized solve at mission time " +
+                                         std::to_string(now_s) + " s: " + r.status().message());
+  }
+  solved.clear();
+  for (const auto& [id, node] : r->graph.poses) solved[id] = node.T_world_body;
+  solved_weights = r->weights;
+  solved_edges = g.measurements.size();
+
+  // The global frame: the smallest robot's component through the inter-robot loop closures kept.
+  std::map<RobotId, RobotId> parent;
+  for (RobotId id : team) parent[id] = id;
+  std::function<RobotId(RobotId)> find = [&](RobotId x) {
+    return parent[x] == x ? x : parent[x] = find(parent[x]);
+  };
+  BaseSolveRecord rec;
+  for (size_t k = 0; k < edges.size() && k < r->weights.size(); ++k) {
+    const Measurement& m = g.measurements[k];
+    if (!edges[k].loop_closure) continue;
+    ++rec.loop_closures;
+    if (r->weights[k] >= 0.5) {
+      ++rec.inliers;
+      if (m.IsInterRobot()) parent[find(m.from.robot)] = find(m.to.robot);
+    } else {
+      ++rec.outliers;
+    }
+  }
+  in_global.clear();
+  if (g.HasPose(GlobalPoseId(team.front(), PoseId(0)))) {
+    const RobotId root = find(team.front());
+    for (RobotId id : team)
+      if (find(id) == root && robots.at(id).coarsener.num_nodes() > 0) in_global.insert(id);
+  }
+  const SolverSummary& s = r->summary;
+  rec.index = stats.solves.size() + 1;
+  rec.mission_t_s = now_s;
+  rec.poses = g.poses.size();
+  rec.measurements = g.measurements.size();
+  rec.lm_iterations = s.lm_iterations;
+  rec.gnc_iterations = s.gnc_iterations;
+  rec.time_s = s.total_time_s;
+  rec.init_time_s = s.init_time_s;
+  rec.stop_reason = s.stop_reason;
+  rec.in_global_frame = in_global;
+  rec.brief = s.BriefReport();
+  stats.solves.push_back(rec);
+  BaseStationEvent e;
+  e.kind = BaseStationEvent::Kind::kSolve;
+  e.t_s = now_s;
+  e.solve = rec;
+  events.push_back(std::move(e));
+  return Status::Ok();
+}
+
+Pose3 BaseStation::Impl::Estimate(const GlobalPoseId& node) const {
+  auto it = solved.find(node);
+  if (it != solved.end()) return it->second;
+  const BaseRobot& r = robots.at(node.robot);
+  const std::vector<Pose3>& odom = r.coarsener.node_poses();
+  // Continue from the robot's last solved node (solved nodes are a prefix of the robot's).
+  for (uint64_t j = node.pose.value(); j-- > 0;) {
+    auto s = solved.find(GlobalPoseId(node.robot, PoseId(j)));
+    if (s != solved.end()) return s->second * (odom[j].Inverse() * odom[node.pose.value()]);
+  }
+  return odom[node.pose.value()];
+}
+
+PoseGraph BaseStation::Graph() const {
+  const Impl& d = *impl_;
+  PoseGraph g = d.BuildGraph();
+  for (auto& [id, node] : g.poses) node.T_world_body = d.Estimate(id);
+  for (size_t k = 0; k < g.measurements.size() && k < d.solved_edges && k < d.solved_weights.size();
+       ++k)
+    g.measurements[k].weight = d.solved_weights[k];
+  return g;
+}
+
+Trajectory BaseStation::CoarseTrajectory(RobotId robot) const {
+  const Impl& d = *impl_;
+  Trajectory t;
+  auto it = d.robots.find(robot);
+  if (it == d.robots.end()) return t;
+  for (size_t k = 0; k < it->second.coarsener.num_nodes(); ++k)
+    t.push_back({it->second.node_t_ns[k], d.Estimate(GlobalPoseId(robot, PoseId(k)))});
+  return t;
+}
+
+Result<Trajectory> BaseStation::KeyframeTrajectory(RobotId robot) const {
+  const Impl& d = *impl_;
+  auto it = d.robots.find(robot);
+  if (it == d.robots.end())
+    return InvalidArgument("base station: robot " + std::to_string(robot.value()) +
+                           " not in the team");
+  const BaseRobot& r = it->second;
+  std::map<GlobalPoseId, frontend::CoarseAnchor> anchors;
+  for (size_t k = 0; k < r.keyframes.size(); ++k)
+    anchors[GlobalPoseId(robot, PoseId(k))] = r.keyframes[k].anchor;
+  std::map<GlobalPoseId, PoseNode> nodes;
+  for (size_t k = 0; k < r.coarsener.num_nodes(); ++k) {
+    const GlobalPoseId id(robot, PoseId(k));
+    nodes[id] = PoseNode{d.Estimate(id), r.node_t_ns[k]};
+  }
+  CHORUS_ASSIGN_OR_RETURN(auto poses, frontend::RecoverKeyframePoses(anchors, nodes));
+  Trajectory t;
+  t.reserve(r.keyframes.size());
+  for (size_t k = 0; k < r.keyframes.size(); ++k)
+    t.push_back({r.keyframes[k].keyframe.t_ns, poses.at(GlobalPoseId(robot, PoseId(k)))});
+  return t;
+}
+
+bool BaseStation::InGlobalFrame(RobotId robot) const { return impl_->in_global.count(robot) > 0; }
+
+}  // namespace chorus::robot
