@@ -8,9 +8,11 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <random>
 
 #include "chorus/comms/memory_transport.h"
 #include "chorus/geometry/align.h"
@@ -89,6 +91,7 @@ struct Team {
   Roster roster;
   FaultProfile faults;
   ScenarioOptions scenario;
+  KeyframeNodeOptions options;
   std::vector<Robot> robots;
   double t0 = 0.0;
 
@@ -112,7 +115,7 @@ struct Team {
     KeyframeMission mission = Mission().robots[i];
     mission.team.resize(robots.size());  // the first n robots of the simulated mission
     r.node = std::make_unique<KeyframeNode>(std::move(mission), r.transport.get(), r.store.get(),
-                                            KeyframeNodeOptions{});
+                                            options);
     Status st = r.node->Start(now());
     ASSERT_TRUE(st.ok()) << st.ToString();
   }
@@ -360,9 +363,50 @@ TEST(KeyframeNode, RestartedNodeResumesWithoutLossOrDuplicates) {
   EXPECT_EQ(node.loop_closures_in_backend().size(),
             node.loop_closures().size() - node.stats().loop_closures_internal);
   EXPECT_TRUE(node.agent().in_global_frame());
+  // The peer saw the restart and held the restarted robot out of its front-end for a while, so
+  // that the transport's redelivery came first.
+  EXPECT_GE(team.node(0).stats().peer_restarts, 1u);
+  std::printf(
+      "restarted robot: %lu loop-closure copies received again, peer: %lu transmissions "
+      "for %lu loop closures\n",
+      (unsigned long)node.stats().frontend.loop_closure_duplicates,
+      (unsigned long)team.node(0).stats().frontend.loop_closure_transmissions,
+      (unsigned long)team.node(0).stats().frontend.loop_closures_sent);
   const auto [ate, odometry_ate] = TeamAte(team);
   std::printf("after the restart: ATE %.3f m (odometry %.3f m)\n", ate, odometry_ate);
   EXPECT_LT(ate, 0.5);
+}
+
+}  // namespace
+}  // namespace chorus::robot
+
+namespace chorus::robot {
+namespace {
+
+// Garbage on every topic the node reads (front-end topics, state) is counted and dropped; the
+// node keeps running and its peer's mission is not disturbed.
+TEST(KeyframeNode, BadBytesFromAPeerAreCountedDrops) {
+  Team team;
+  team.Build(2);
+  std::mt19937_64 rng(42);
+  const std::vector<std::string> topics = {"frontend/bow", "frontend/control", "frontend/keyframe",
+                                           "robot/state"};
+  for (int k = 0; k < 200; ++k) {
+    std::vector<uint8_t> junk(1 + rng() % 200);
+    for (uint8_t& b : junk) b = static_cast<uint8_t>(rng());
+    if (k % 3 == 0 && junk.size() >= 4) std::memcpy(junk.data(), "CHFE", 4);  // a valid magic
+    auto r = team.robots[1].transport->Publish(topics[k % topics.size()], RobotId(0), junk);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    team.Step();
+  }
+  for (int k = 0; k < 100; ++k) team.Step();
+  const KeyframeNodeStats& s = team.node(0).stats();
+  // 150 junk messages on front-end topics; a few unreliable-latest ones are superseded in the
+  // sender's queue before they leave.
+  EXPECT_GE(s.rejected_messages, 100u) << s.last_error;
+  EXPECT_GT(s.rejected_states, 0u);
+  EXPECT_FALSE(s.last_error.empty());
+  EXPECT_GT(s.keyframes, 0u);  // still running its mission
 }
 
 }  // namespace
