@@ -10,12 +10,14 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <memory>
 #include <random>
 
 #include "chorus/comms/memory_transport.h"
 #include "chorus/geometry/align.h"
+#include "chorus/sim/keyframe_stream.h"
 #include "chorus/sim/keyframes.h"
 #include "chorus/testing/data.h"
 
@@ -30,6 +32,8 @@ constexpr double kAliasingFraction = 0.3;
 
 // The simulated mission, built once for every test of this file.
 struct SimulatedMission {
+  sim::KeyframeMission sim;
+  std::shared_ptr<const vision::Vocabulary> vocabulary;
   std::vector<KeyframeMission> robots;
   double duration_s = 0.0;
 };
@@ -73,6 +77,8 @@ const SimulatedMission& Mission() {
       out->duration_s = std::max(out->duration_s, km.end_t_ns * 1e-9);
       out->robots.push_back(std::move(km));
     }
+    out->sim = std::move(kf).value();
+    out->vocabulary = vocabulary;
     return out;
   }();
   return *mission;
@@ -335,46 +341,53 @@ TEST(KeyframeNode, LossyLinksLoseNoLoopClosureAndRecoverBowVectors) {
   EXPECT_GT(recovered, 0u) << "45% loss should lose some live BoW batches";
 }
 
-TEST(KeyframeNode, RestartedNodeResumesWithoutLossOrDuplicates) {
+TEST(KeyframeNode, RestartedNodesResumeWithoutLossOrDuplicates) {
   Team team;
   team.Build(2);
-  while (team.mission_s() < 0.5 * Mission().duration_s) team.Step();
-  const size_t stopped = 1;
-  const uint64_t stored_lcs = team.node(stopped).loop_closures().size();
-  const uint64_t stored_kfs = team.node(stopped).stats().keyframes;
-  ASSERT_GT(stored_kfs, 0u);
-  team.Stop(stopped);
-  for (int k = 0; k < 300; ++k) team.Step();  // 3 s down
-  team.Start(stopped);
-  const KeyframeNodeStats& s = team.node(stopped).stats();
-  EXPECT_EQ(s.restored_keyframes, stored_kfs);
-  EXPECT_EQ(s.restored_loop_closures, stored_lcs);
-  EXPECT_EQ(team.node(stopped).loop_closures().size(), stored_lcs);
+  // Robot 0 (the verifier of the pair: its restored loop closures, unacknowledged ones resent,
+  // the peer's BoW vectors asked again) at 40 % of the mission, robot 1 (the receiver) at 60 %.
+  for (const auto& [stopped, fraction] : {std::pair<size_t, double>{0, 0.4}, {1, 0.6}}) {
+    while (team.mission_s() < fraction * Mission().duration_s) team.Step();
+    const uint64_t stored_lcs = team.node(stopped).loop_closures().size();
+    const uint64_t stored_kfs = team.node(stopped).stats().keyframes;
+    ASSERT_GT(stored_kfs, 0u);
+    team.Stop(stopped);
+    for (int k = 0; k < 300; ++k) team.Step();  // 3 s down
+    team.Start(stopped);
+    const KeyframeNodeStats& s = team.node(stopped).stats();
+    EXPECT_EQ(s.restored_keyframes, stored_kfs) << "robot " << stopped;
+    EXPECT_EQ(s.restored_loop_closures, stored_lcs) << "robot " << stopped;
+    EXPECT_EQ(team.node(stopped).loop_closures().size(), stored_lcs);
+  }
   ASSERT_TRUE(team.RunToDone()) << "not done at mission time " << team.mission_s();
   PrintStats(team);
   const auto [intra, inter] = CheckLoopClosuresAgree(team);
   EXPECT_GT(inter, 0u);
-  // The restarted node's store holds each record once; its back-end holds every loop closure
-  // that is not inside one coarse node.
-  OpenSummary summary;
-  ASSERT_TRUE(Store::Open((team.out_dir / "robot1.log").string(), {}, &summary).ok());
-  EXPECT_EQ(summary.duplicates, 0u);
-  const KeyframeNode& node = team.node(stopped);
-  EXPECT_EQ(node.loop_closures_in_backend().size(),
-            node.loop_closures().size() - node.stats().loop_closures_internal);
-  EXPECT_TRUE(node.agent().in_global_frame());
-  // The peer saw the restart and held the restarted robot out of its front-end for a while, so
-  // that the transport's redelivery came first.
+  for (size_t i = 0; i < 2; ++i) {
+    // Each store holds every record once; each back-end every loop closure that is not inside
+    // one coarse node.
+    OpenSummary summary;
+    const fs::path log = team.out_dir / ("robot" + std::to_string(i) + ".log");
+    ASSERT_TRUE(Store::Open(log.string(), {}, &summary).ok());
+    EXPECT_EQ(summary.duplicates, 0u);
+    const KeyframeNode& node = team.node(i);
+    EXPECT_EQ(node.loop_closures_in_backend().size(),
+              node.loop_closures().size() - node.stats().loop_closures_internal);
+    EXPECT_TRUE(node.agent().in_global_frame());
+    std::printf(
+        "robot %zu: %lu loop-closure copies received again, %lu transmissions for %lu "
+        "loop closures sent, %lu BoW vectors recovered\n",
+        i, (unsigned long)node.stats().frontend.loop_closure_duplicates,
+        (unsigned long)node.stats().frontend.loop_closure_transmissions,
+        (unsigned long)node.stats().frontend.loop_closures_sent,
+        (unsigned long)node.stats().frontend.bow_recovered);
+  }
+  // Robot 0's second instance saw robot 1 restart (and held it out of its front-end for a
+  // while, so that the transport's redelivery came first).
   EXPECT_GE(team.node(0).stats().peer_restarts, 1u);
-  std::printf(
-      "restarted robot: %lu loop-closure copies received again, peer: %lu transmissions "
-      "for %lu loop closures\n",
-      (unsigned long)node.stats().frontend.loop_closure_duplicates,
-      (unsigned long)team.node(0).stats().frontend.loop_closure_transmissions,
-      (unsigned long)team.node(0).stats().frontend.loop_closures_sent);
   const auto [ate, odometry_ate] = TeamAte(team);
-  std::printf("after the restart: ATE %.3f m (odometry %.3f m)\n", ate, odometry_ate);
-  EXPECT_LT(ate, 0.5);
+  std::printf("after the restarts: ATE %.3f m (odometry %.3f m)\n", ate, odometry_ate);
+  EXPECT_LT(ate, 0.3);
 }
 
 }  // namespace
@@ -407,6 +420,92 @@ TEST(KeyframeNode, BadBytesFromAPeerAreCountedDrops) {
   EXPECT_GT(s.rejected_states, 0u);
   EXPECT_FALSE(s.last_error.empty());
   EXPECT_GT(s.keyframes, 0u);  // still running its mission
+}
+
+}  // namespace
+}  // namespace chorus::robot
+
+namespace chorus::robot {
+namespace {
+
+TEST(KeyframeMission, LoadsTheRobotsStreamAndNamesBadRecords) {
+  const fs::path dir = testing::MakeTempDir("keyframe-mission");
+  ASSERT_TRUE(
+      sim::WriteKeyframeMission(Mission().sim, dir.string(), Mission().vocabulary.get()).ok());
+  Result<KeyframeMission> m = LoadKeyframeMission(dir.string(), RobotId(1));
+  ASSERT_TRUE(m.ok()) << m.status().ToString();
+  const KeyframeMission& expected = Mission().robots[1];
+  EXPECT_EQ(m->team, (std::vector<RobotId>{RobotId(0), RobotId(1), RobotId(2)}));
+  ASSERT_EQ(m->keyframes.size(), expected.keyframes.size());
+  EXPECT_EQ(m->keyframes.back().keyframe.id, expected.keyframes.back().keyframe.id);
+  EXPECT_EQ(m->keyframes.back().keyframe.bow, expected.keyframes.back().keyframe.bow);
+  EXPECT_NEAR((m->keyframes[7].T_odom_body.t - expected.keyframes[7].T_odom_body.t).norm(), 0,
+              1e-12);
+  EXPECT_EQ(m->vocabulary->num_words(), Mission().vocabulary->num_words());
+  int64_t end = 0;
+  for (const KeyframeMission& r : Mission().robots) end = std::max(end, r.end_t_ns);
+  EXPECT_EQ(m->end_t_ns, end);
+  EXPECT_EQ(LoadKeyframeMission(dir.string(), RobotId(5)).status().code(), StatusCode::kNotFound);
+
+  // A flipped byte inside a record: the error names the file and the record.
+  const fs::path stream = dir / "robot2" / "keyframes.chkf";
+  {
+    std::fstream f(stream, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(static_cast<std::streamoff>(fs::file_size(stream) / 2));
+    f.put('\x5a');
+  }
+  Result<KeyframeMission> bad = LoadKeyframeMission(dir.string(), RobotId(1));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("robot2/keyframes.chkf"), std::string::npos)
+      << bad.status().ToString();
+  EXPECT_NE(bad.status().message().find("record"), std::string::npos) << bad.status().ToString();
+}
+
+TEST(KeyframeNode, CorruptLoopClosureRecordInTheStoreFailsStart) {
+  const fs::path dir = testing::MakeTempDir("keyframe-node-store");
+  const std::string path = (dir / "robot0.log").string();
+  {
+    auto store = Store::Open(path, {});
+    ASSERT_TRUE(store.ok());
+    PeerDataRecord rec{RobotId(0), kLoopClosureDataTopic, 3, {1, 2, 3, 4}};
+    ASSERT_TRUE((*store)->AppendPeerData(rec).ok());
+  }
+  auto store = Store::Open(path, {});
+  ASSERT_TRUE(store.ok());
+  ManualClock clock{kNsPerSecond};
+  MemoryNetwork net(&clock);
+  TransportOptions o;
+  o.self = RobotId(0);
+  o.roster.robots.push_back({RobotId(0), "127.0.0.1", 0, false});
+  o.key = TeamKeyFromPassphrase("team");
+  auto t = net.CreateEndpoint(o);
+  ASSERT_TRUE(t.ok());
+  KeyframeMission mission = Mission().robots[0];
+  mission.team = {RobotId(0)};
+  KeyframeNode node(std::move(mission), t->get(), store->get(), {});
+  Status st = node.Start(0.0);
+  ASSERT_FALSE(st.ok());
+  EXPECT_NE(st.message().find(path + ": loop closure 0:3"), std::string::npos) << st.ToString();
+
+  // Encode / decode round trip of a real record.
+  frontend::LoopClosure lc;
+  lc.id = {RobotId(1), 9};
+  lc.measurement.from = GlobalPoseId(RobotId(1), PoseId(40));
+  lc.measurement.to = GlobalPoseId(RobotId(2), PoseId(7));
+  lc.measurement.T_from_to = Pose3(Eigen::Quaterniond(0.9, 0.1, 0.3, 0.2).normalized(), {1, 2, 3});
+  lc.from_anchor.node = GlobalPoseId(RobotId(1), PoseId(4));
+  lc.to_anchor.node = GlobalPoseId(RobotId(2), PoseId(0));
+  lc.score = 0.75;
+  lc.inliers = 42;
+  lc.time_s = 12.5;
+  Result<frontend::LoopClosure> back =
+      DecodeFrontendLoopClosure(EncodeFrontendLoopClosure(lc), "x");
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->id, lc.id);
+  EXPECT_EQ(back->to_anchor, lc.to_anchor);
+  EXPECT_EQ(back->inliers, 42);
+  lc.intra_robot = true;  // inconsistent with the robots
+  EXPECT_FALSE(DecodeFrontendLoopClosure(EncodeFrontendLoopClosure(lc), "x").ok());
 }
 
 }  // namespace
