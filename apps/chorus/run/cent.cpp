@@ -1,0 +1,140 @@
+#include "run/cent.h"
+
+#include <cmath>
+#include <fstream>
+#include <functional>
+#include <sstream>
+
+#include "chorus/common/timer.h"
+
+namespace chorus::app {
+
+SolverOptions CentralSolverOptions(const distributed::BackendOptions& b) {
+  SolverOptions so;
+  so.init = InitMethod::kRobust;
+  so.robust = b.robust;
+  so.gnc = b.gnc;
+  so.robust_init.alignment = b.frame_init.method;
+  so.robust_init.min_inliers = b.frame_init.min_inliers;
+  so.robust_init.min_separation_poses = b.frame_init.min_separation_poses;
+  so.robust_init.translation_floor_m = b.frame_init.translation_floor_m;
+  so.robust_init.translation_drift = b.frame_init.translation_drift;
+  so.robust_init.rotation_floor_rad = b.frame_init.rotation_floor_rad;
+  so.robust_init.rotation_drift_rad_per_m = b.frame_init.rotation_drift_rad_per_m;
+  so.robust_init.gate_probability = b.drift_gate_probability;
+  return so;
+}
+
+Result<CentralSolve> SolveCentral(const PoseGraph& graph, const SolverOptions& options) {
+  PoseGraph g = graph;
+  for (Measurement& m : g.measurements) m.weight = 1.0;
+  CentralSolve out;
+  const Timer timer;
+  auto r = SolvePoseGraph(g, options);
+  out.time_s = timer.ElapsedSeconds();
+  if (!r.ok()) return r.status();
+  out.result = std::move(r).value();
+  // Union-find over the robots, joined by the inter-robot loop closures kept.
+  std::map<RobotId, RobotId> parent;
+  for (RobotId r2 : out.result.graph.Robots()) parent[r2] = r2;
+  std::function<RobotId(RobotId)> find = [&](RobotId x) {
+    return parent[x] == x ? x : parent[x] = find(parent[x]);
+  };
+  const auto& ms = out.result.graph.measurements;
+  for (size_t k = 0; k < ms.size(); ++k)
+    if (ms[k].IsInterRobot() && out.result.weights[k] >= 0.5 && parent.count(ms[k].from.robot) &&
+        parent.count(ms[k].to.robot))
+      parent[find(ms[k].from.robot)] = find(ms[k].to.robot);
+  if (!parent.empty()) {
+    const RobotId root = find(parent.begin()->first);
+    for (const auto& [r2, p] : parent)
+      if (find(r2) == root) out.aligned.insert(r2);
+  }
+  return out;
+}
+
+Result<eval::AteResult> CentralAte(const CentralSolve& s, const eval::TeamTrajectory& gt,
+                                   const std::map<GlobalPoseId, int64_t>* pose_times) {
+  PoseGraph g;
+  for (const auto& [id, node] : s.result.graph.poses) {
+    if (!s.aligned.count(id.robot)) continue;
+    PoseNode n = node;
+    if (pose_times) {
+      const auto it = pose_times->find(id);
+      if (it == pose_times->end()) continue;  // no timestamp: cannot be associated
+      n.t_ns = it->second;
+    } else {
+      n.t_ns = kNoTimestamp;
+    }
+    g.poses[id] = n;
+  }
+  eval::TeamTrajectory est = eval::FromPoseGraph(g, "centralized solution");
+  eval::AteOptions o;
+  o.association.type = pose_times ? eval::AssociationType::kTime : eval::AssociationType::kId;
+  o.association.require_all_robots = false;
+  o.per_robot_alignment = false;
+  return eval::ComputeAte(est, gt, o);
+}
+
+PoseGraph MissionPrefix(const PoseGraph& mission, const std::map<GlobalPoseId, int64_t>& pose_t_ns,
+                        const std::vector<double>& detection_t_s, double t_s) {
+  PoseGraph g;
+  g.key_format = mission.key_format;
+  g.planar = mission.planar;
+  const int64_t t_ns = static_cast<int64_t>(std::llround(t_s * 1e9));
+  for (const auto& [id, node] : mission.poses) {
+    const auto it = pose_t_ns.find(id);
+    if (it != pose_t_ns.end() && it->second <= t_ns) g.poses[id] = node;
+  }
+  for (size_t k = 0; k < mission.measurements.size(); ++k) {
+    const Measurement& m = mission.measurements[k];
+    if (!g.HasPose(m.from) || !g.HasPose(m.to)) continue;
+    const double d = k < detection_t_s.size() ? detection_t_s[k] : std::nan("");
+    if (std::isfinite(d) && d > t_s) continue;
+    g.measurements.push_back(m);
+  }
+  for (const GlobalPoseId& f : mission.fixed)
+    if (g.HasPose(f)) g.fixed.insert(f);
+  return g;
+}
+
+Result<std::vector<double>> ReadDetectionTimes(const std::string& csv, const PoseGraph& mission) {
+  std::ifstream in(csv);
+  if (!in) return NotFound("cannot open " + csv);
+  std::vector<double> t(mission.measurements.size(), std::nan(""));
+  std::string line;
+  size_t n = 0;
+  int index_col = -1, time_col = -1;
+  while (std::getline(in, line)) {
+    ++n;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty()) continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
+    const std::string where = csv + ":" + std::to_string(n);
+    if (index_col < 0) {  // header
+      for (size_t c = 0; c < cells.size(); ++c) {
+        if (cells[c] == "measurement_index") index_col = static_cast<int>(c);
+        if (cells[c] == "detection_t_s") time_col = static_cast<int>(c);
+      }
+      if (index_col < 0 || time_col < 0)
+        return ParseError(where + ": header lacks measurement_index or detection_t_s");
+      continue;
+    }
+    if (static_cast<int>(cells.size()) <= std::max(index_col, time_col))
+      return ParseError(where + ": too few columns");
+    char* end = nullptr;
+    const unsigned long long idx = std::strtoull(cells[index_col].c_str(), &end, 10);
+    if (end == cells[index_col].c_str() || *end || idx >= t.size())
+      return ParseError(where + ": measurement_index '" + cells[index_col] +
+                        "' is not a measurement of the mission graph");
+    const double d = std::strtod(cells[time_col].c_str(), &end);
+    if (end == cells[time_col].c_str() || *end || !std::isfinite(d) || d < 0)
+      return ParseError(where + ": detection_t_s '" + cells[time_col] + "' is not a time");
+    t[idx] = d;
+  }
+  return t;
+}
+
+}  // namespace chorus::app

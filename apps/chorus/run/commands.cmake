@@ -1,0 +1,12 @@
+# `chorus run` (one multi-process experiment and its report), `chorus report` (render a run's
+# report again) and `chorus sweep` (repeated runs, mean +- std tables).
+set(_chorus_run_sources
+  ${CMAKE_CURRENT_LIST_DIR}/cmd_run.cpp ${CMAKE_CURRENT_LIST_DIR}/cmd_sweep.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/experiment.cpp ${CMAKE_CURRENT_LIST_DIR}/process.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/team.cpp ${CMAKE_CURRENT_LIST_DIR}/cent.cpp
+  ${CMAKE_CURRENT_LIST_DIR}/evaluate.cpp ${CMAKE_CURRENT_LIST_DIR}/render.cpp)
+list(APPEND CHORUS_APP_SOURCES ${_chorus_run_sources})
+# The plot script of the source tree (overridable with $CHORUS_PLOT_SCRIPT or --plot-script).
+set_source_files_properties(${CMAKE_CURRENT_LIST_DIR}/render.cpp PROPERTIES COMPILE_DEFINITIONS
+  "CHORUS_PLOT_SCRIPT=\"${PROJECT_SOURCE_DIR}/scripts/plot_run.py\"")
+list(APPEND CHORUS_APP_LIBS chorus::eval chorus::solver chorus::comms chorus::graph)

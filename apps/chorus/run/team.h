@@ -1,0 +1,54 @@
+#pragma once
+// The team of one `chorus run`: generates the mission (`chorus simulate`), writes the roster,
+// team key and one `chorus robot` config per robot, starts one robot process per robot on
+// loopback, kills and restarts processes at the experiment's mission times, prints progress,
+// and stops the team at the end.
+//
+// Layout of the run folder DIR:
+//   DIR/mission/                 chorus simulate -o (graph.g2o, gt/, positions.csv, ...)
+//   DIR/setup/                   roster.yaml, team.key, robot<K>.yaml
+//   DIR/robots/robot<K>/         each robot's output_dir (log.jsonl, summary.json, ...)
+//   DIR/robots/robot<K>.txt      its stdout/stderr
+
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "chorus/common/status.h"
+#include "run/experiment.h"
+#include "run/process.h"
+
+namespace chorus::app {
+
+struct TeamLayout {
+  std::string dir, mission_dir, setup_dir, robots_dir;
+  int robots = 0;
+  bool keyframes = false;
+  double mission_end_s = 0.0;  // every robot finished its path (mission time)
+  std::vector<std::string> configs, output_dirs, stdout_logs;
+};
+
+// Generates the mission and the configs. `robots` is the mission's team size once generated.
+Status PrepareTeam(const ExperimentOptions& options, const std::string& self_exe,
+                   const std::string& dir, TeamLayout* layout);
+
+struct RobotOutcome {
+  int launches = 0;
+  bool killed = false;      // by the experiment (SIGKILL) and not restarted after
+  ExitInfo last_exit;       // how its last process ended
+  bool stopped_by_run = false;  // still running at the end: the run stopped it
+};
+
+struct TeamOutcome {
+  std::vector<RobotOutcome> robots;
+  double stopped_at_s = 0.0;  // mission time
+  double wall_s = 0.0;
+  std::string stop_reason;    // "team_done" | "settling_time" | "max_wall_s" | "robot_failed"
+  std::string failure;        // the first unexpected robot exit
+};
+
+// Runs the team to its end; progress lines go to `progress`.
+Status RunTeam(const ExperimentOptions& options, const std::string& self_exe,
+               const TeamLayout& layout, std::ostream& progress, TeamOutcome* outcome);
+
+}  // namespace chorus::app
