@@ -98,7 +98,8 @@ Status BackendLink::Step(double now_s) {
   for (const comms::PeerEvent& ev : transport_->TakePeerEvents())
     if (ev.kind == comms::PeerEvent::Kind::kRestarted) restarted.insert(ev.robot);
   std::set<RobotId> now;
-  for (RobotId r : transport_->Reachable()) now.insert(r);
+  for (RobotId r : transport_->Reachable())
+    if (!options_.ignored_peers.count(r)) now.insert(r);
   restarted_ = restarted;
   if (!restarted.empty()) {
     stats_.peer_restarts += restarted.size();

@@ -5,6 +5,7 @@
 #include "chorus/common/check.h"
 #include "chorus/common/log.h"
 #include "chorus/frontend/codec.h"
+#include "chorus/robot/base_messages.h"
 #include "node_common.h"
 
 namespace chorus::robot {
@@ -76,12 +77,20 @@ Status KeyframeNode::Start(double now_s) {
     t.min_accepted_version = frontend::kWireVersion;
     CHORUS_RETURN_IF_ERROR(transport_->RegisterTopic(spec.name, t));
   }
+  if (options_.base_station) {
+    if (*options_.base_station == self)
+      return InvalidArgument("KeyframeNodeOptions: base_station is this robot");
+    CHORUS_RETURN_IF_ERROR(
+        transport_->RegisterTopic(kBaseKeyframeTopic, BaseKeyframeTopicOptions()));
+  }
   team_ = std::make_unique<TeamMonitor>(transport_, self, mission_.team, options_.state_period_s,
                                         options_.settle_s);
   CHORUS_RETURN_IF_ERROR(team_->Register());
   agent_ = std::make_unique<distributed::Agent>(self, options_.backend);
   CHORUS_RETURN_IF_ERROR(Restore(now_s));
-  link_ = std::make_unique<BackendLink>(transport_, agent_.get(), options_.link);
+  BackendLinkOptions link = options_.link;
+  if (options_.base_station) link.ignored_peers.insert(*options_.base_station);
+  link_ = std::make_unique<BackendLink>(transport_, agent_.get(), link);
   CHORUS_RETURN_IF_ERROR(link_->Start());
   team_->Start(now_s);
   stats_.frontend = frontend_->stats();
@@ -181,6 +190,7 @@ Status KeyframeNode::AddKeyframe(vision::Keyframe keyframe, const Pose3& T_odom_
                                  const std::optional<Measurement>& edge, double now_s) {
   const PoseId pose = keyframe.id.pose;
   const int64_t t_ns = keyframe.t_ns;
+  if (options_.base_station) PublishToBase(keyframe, T_odom_body);
   CHORUS_RETURN_IF_ERROR(frontend_->AddKeyframe(std::move(keyframe), T_odom_body, now_s));
   ++stats_.keyframes;
   const frontend::Coarsener& coarsener = frontend_->coarsener();
@@ -260,6 +270,7 @@ void KeyframeNode::UpdateReachable(double now_s) {
   }
   std::set<RobotId> reachable;
   for (RobotId r : transport_->Reachable()) {
+    if (options_.base_station && r == *options_.base_station) continue;  // not a peer
     auto it = held_until_s_.find(r);
     if (it != held_until_s_.end() && now_s < it->second) continue;
     reachable.insert(r);
@@ -381,6 +392,7 @@ Status KeyframeNode::Step(double mission_s, double now_s) {
   if (!agent_) return FailedPrecondition("KeyframeNode::Step before Start");
   UpdateReachable(now_s);
   CHORUS_RETURN_IF_ERROR(AddDue(mission_s, now_s));
+  MaybeEndToBase();
   CHORUS_RETURN_IF_ERROR(HandleFrontendMessages(now_s));
   frontend_->Tick(now_s);
   // Loop closures are durable before anything of this step (acks included) leaves.
@@ -428,6 +440,47 @@ Result<Trajectory> KeyframeNode::KeyframeTrajectory() const {
   for (const auto& [id, T] : poses)
     t.push_back({mission_.keyframes.at(id.pose.value()).keyframe.t_ns, T});
   return t;
+}
+
+// --- centralized baseline ----------------------------------------------------------------------
+
+void KeyframeNode::PublishToBase(const vision::Keyframe& keyframe, const Pose3& T_odom_body) {
+  BaseKeyframeMsg m;
+  m.robot = mission_.robot;
+  m.index = keyframe.id.pose.value();
+  m.T_odom_body = T_odom_body;
+  if (keyframe.bow.empty() && !keyframe.descriptors.empty() && mission_.vocabulary) {
+    // The base does not run the vocabulary: send the BoW vector the front-end will compute.
+    vision::Keyframe with_bow = keyframe;
+    with_bow.bow = mission_.vocabulary->Transform(with_bow.descriptors, &with_bow.direct_index,
+                                                  mission_.vocabulary->DefaultDirectIndexLevel());
+    m.keyframe_bytes = vision::EncodeKeyframe(with_bow);
+  } else {
+    m.keyframe_bytes = vision::EncodeKeyframe(keyframe);
+  }
+  auto r = transport_->Publish(kBaseKeyframeTopic, *options_.base_station,
+                               EncodeBaseMessage(m));
+  if (r.ok()) {
+    ++stats_.base_keyframes_sent;
+  } else {
+    ++stats_.base_publish_failures;
+    stats_.last_error = "base station: " + r.status().ToString();
+  }
+}
+
+void KeyframeNode::MaybeEndToBase() {
+  if (!options_.base_station || stats_.base_end_sent ||
+      next_keyframe_ < mission_.keyframes.size())
+    return;
+  auto r = transport_->Publish(kBaseKeyframeTopic, *options_.base_station,
+                               EncodeBaseMessage(BaseEndOfStreamMsg{
+                                   mission_.robot, mission_.keyframes.size()}));
+  if (r.ok()) {
+    stats_.base_end_sent = true;
+  } else {
+    ++stats_.base_publish_failures;
+    stats_.last_error = "base station: " + r.status().ToString();
+  }
 }
 
 }  // namespace chorus::robot

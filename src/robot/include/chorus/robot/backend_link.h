@@ -37,6 +37,9 @@ struct BackendLinkOptions {
   // in-process driver does: the agents' protocol tolerates loss, and queueing rounds' messages
   // for a disconnected robot would only deliver stale ones later.
   bool drop_unreachable = true;
+  // Robots of the roster that are not back-end peers (the base station of the centralized
+  // baseline): never in the agent's reachable set, so rounds do not wait for their status.
+  std::set<RobotId> ignored_peers;
 
   bool IsValid(std::string* why) const;
 };

@@ -138,6 +138,12 @@ struct KeyframeNodeOptions {
   // The distributed back-end and its link (topic priority 7).
   distributed::BackendOptions backend;
   BackendLinkOptions link;
+  // The base station of the centralized baseline (`chorus base`, base_messages.h): when set,
+  // every own keyframe (with its BoW vector) is also published to it on kBaseKeyframeTopic as
+  // it enters the front-end (stored keyframes again after a restart: the base ignores
+  // duplicates), and a BaseEndOfStreamMsg once the whole stream was added. It is kept out of
+  // the front-end's and the back-end's reachable sets. Unset: no traffic to a base.
+  std::optional<RobotId> base_station;
   // Period of back-end checkpoints in the store (only between rounds), seconds > 0.
   double checkpoint_period_s = 5.0;
   // Period of the "robot/state" broadcast, seconds > 0.
@@ -172,6 +178,9 @@ struct KeyframeNodeStats {
   uint64_t rejected_states = 0;      // malformed "robot/state" messages
   uint64_t publish_failures = 0;     // front-end envelopes the transport refused
   uint64_t frontend_bytes_sent = 0;  // encoded front-end envelopes published
+  uint64_t base_keyframes_sent = 0;    // keyframes published to the base station
+  uint64_t base_publish_failures = 0;  // base messages the transport refused
+  bool base_end_sent = false;          // the end-of-stream message went out
   std::string last_error;            // the last rejected message: why, origin and topic
   frontend::FrontendStats frontend;  // the front-end's stats at the last Step
 };
@@ -253,6 +262,9 @@ class KeyframeNode {
   void UpdateReachable(double now_s);
   Status FlushToAgent();
   Status MaybeCheckpoint(double now_s, double mission_s);
+  // The centralized baseline's copies (options_.base_station set).
+  void PublishToBase(const vision::Keyframe& keyframe, const Pose3& T_odom_body);
+  void MaybeEndToBase();
 
   KeyframeMission mission_;
   comms::Transport* transport_;
