@@ -75,7 +75,7 @@ uint64_t RecentKeyframesExcluded(double distance_m, const std::vector<Pose3>& T_
   std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
   const double spacing = d[d.size() / 2];
   if (!(spacing > 0) || !std::isfinite(spacing)) return fallback;
-  return static_cast<uint64_t>(std::ceil(distance_m / spacing));
+  return static_cast<uint64_t>(std::ceil(distance_m / spacing - 1e-9));  // as KeyframeNode
 }
 
 // --- stats -----------------------------------------------------------------------------------

@@ -7,12 +7,14 @@
 #include <cstdio>
 #include <map>
 
+#include "chorus/comms/memory_transport.h"
 #include "chorus/common/check.h"
 #include "chorus/geometry/align.h"
 #include "chorus/robot/base_messages.h"
 #include "chorus/robot/base_station.h"
 #include "chorus/sim/keyframes.h"
 #include "chorus/sim/simulator.h"
+#include "chorus/testing/data.h"
 
 namespace chorus::robot {
 namespace {
@@ -221,6 +223,117 @@ TEST(BaseStation, InputChecks) {
   EXPECT_FALSE(base.StreamsComplete());  // the other robots have not ended
   ASSERT_TRUE(base.Tick(0).ok());
   EXPECT_EQ(base.stats().pending_keyframes, 0u);
+}
+
+// The whole path over comms: three KeyframeNodes configured with a base station publish every
+// keyframe and their end of stream on base/keyframe (memory transport); the base receives them,
+// finds the loop closures and places every robot; the robots' own team (distributed back-end,
+// team-done protocol) is not disturbed by the extra roster entry.
+TEST(BaseStation, KeyframeNodesFeedTheBaseOverComms) {
+  using namespace chorus::comms;
+  const World& w = TunnelsWorld();
+  const sim::KeyframeMission& kfs = w.kfs;
+  const std::vector<RobotId> team = TeamOf(kfs);
+  const RobotId base_id(static_cast<uint32_t>(team.size()));
+  ManualClock clock{kNsPerSecond};
+  MemoryNetwork net(&clock);
+  Roster roster;
+  for (RobotId r : team) roster.robots.push_back({r, "127.0.0.1", 0, false});
+  roster.robots.push_back({base_id, "127.0.0.1", 0, true});
+  auto endpoint = [&](RobotId id) {
+    TransportOptions o;
+    o.self = id;
+    o.roster = roster;
+    o.key = TeamKeyFromPassphrase("team");
+    o.scenario.start_ns = clock.NowNs();
+    auto t = net.CreateEndpoint(o);
+    CHORUS_CHECK_MSG(t.ok(), t.status().ToString());
+    return std::move(t).value();
+  };
+  const std::filesystem::path dir = testing::MakeTempDir("base-station");
+  std::vector<std::unique_ptr<Transport>> transports;
+  std::vector<std::unique_ptr<Store>> stores;
+  std::vector<std::unique_ptr<KeyframeNode>> nodes;
+  KeyframeNodeOptions no;
+  no.base_station = base_id;
+  size_t total = 0;
+  for (const sim::RobotKeyframes& r : kfs.robots) {
+    KeyframeMission m;
+    m.robot = r.robot;
+    m.team = team;
+    m.vocabulary = w.vocabulary;
+    for (const sim::SimKeyframe& k : r.keyframes) {
+      m.keyframes.push_back({k.keyframe, k.T_odom_body, k.T_world_body});
+      m.end_t_ns = std::max(m.end_t_ns, k.keyframe.t_ns);
+    }
+    total += m.keyframes.size();
+    transports.push_back(endpoint(r.robot));
+    auto st = Store::Open((dir / ("robot" + std::to_string(r.robot.value()) + ".log")).string(), {});
+    ASSERT_TRUE(st.ok()) << st.status().ToString();
+    stores.push_back(std::move(st).value());
+    nodes.push_back(std::make_unique<KeyframeNode>(std::move(m), transports.back().get(),
+                                                   stores.back().get(), no));
+    ASSERT_TRUE(nodes.back()->Start(0).ok());
+  }
+  std::unique_ptr<Transport> base_transport = endpoint(base_id);
+  ASSERT_TRUE(base_transport->RegisterTopic(kBaseKeyframeTopic, BaseKeyframeTopicOptions()).ok());
+  Result<BaseStation> created =
+      BaseStation::Create(team, w.vocabulary->num_words(), OptionsFor(kfs));
+  ASSERT_TRUE(created.ok()) << created.status().ToString();
+  BaseStation& base = *created;
+
+  constexpr double kSpeed = 4.0;  // mission seconds per clock second
+  size_t rejected = 0;
+  bool done = false;
+  for (int step = 0; step < 60000 && !done; ++step) {
+    clock.Advance(10 * kNsPerMs);
+    const double now = NsToSeconds(clock.NowNs()) - 1.0;
+    const double mission_s = now * kSpeed;
+    bool team_done = true;
+    for (size_t i = 0; i < nodes.size(); ++i) {
+      ASSERT_TRUE(transports[i]->Poll(0).ok());
+      Status st = nodes[i]->Step(mission_s, now);
+      ASSERT_TRUE(st.ok()) << st.ToString();
+      team_done = team_done && nodes[i]->stop_reason() == NodeStopReason::kTeamDone;
+    }
+    ASSERT_TRUE(base_transport->Poll(0).ok());
+    for (const Message& m : base_transport->TakeMessages(kBaseKeyframeTopic)) {
+      Result<BaseMessage> msg = DecodeBaseMessage(m.payload, "test");
+      ASSERT_TRUE(msg.ok()) << msg.status().ToString();
+      Status st;
+      if (const auto* k = std::get_if<BaseKeyframeMsg>(&*msg)) {
+        EXPECT_EQ(k->robot, m.origin);
+        Result<vision::Keyframe> kf = DecodeBaseKeyframe(*k, "test");
+        ASSERT_TRUE(kf.ok()) << kf.status().ToString();
+        st = base.AddKeyframe(k->robot, k->index, k->T_odom_body, std::move(kf).value(), mission_s);
+      } else {
+        const auto& e = std::get<BaseEndOfStreamMsg>(*msg);
+        st = base.EndOfStream(e.robot, e.num_keyframes, mission_s);
+      }
+      rejected += !st.ok();
+    }
+    ASSERT_TRUE(base.Tick(mission_s).ok());
+    done = team_done && base.StreamsComplete() && base.Idle();
+  }
+  ASSERT_TRUE(done) << "team done / base complete and idle";
+  EXPECT_EQ(rejected, 0u);
+  for (size_t i = 0; i < nodes.size(); ++i) {
+    const KeyframeNodeStats& s = nodes[i]->stats();
+    EXPECT_EQ(s.base_keyframes_sent, s.keyframes);
+    EXPECT_TRUE(s.base_end_sent);
+    EXPECT_EQ(s.base_publish_failures, 0u);
+    // The base is not a back-end peer: the robots formed their own global frame.
+    EXPECT_TRUE(nodes[i]->agent().in_global_frame()) << "robot " << i;
+  }
+  const BaseStationStats s = base.stats();
+  std::printf("base over comms: %s\n", s.BriefReport().c_str());
+  EXPECT_EQ(s.keyframes, total);
+  EXPECT_EQ(s.duplicate_keyframes, 0u);
+  EXPECT_GT(s.loop_closures_inter, 0u);
+  for (RobotId r : team) EXPECT_TRUE(base.InGlobalFrame(r)) << "robot " << r.value();
+  const double ate = TeamAte(base, kfs);
+  std::printf("base team ATE %.3f m\n", ate);
+  EXPECT_LT(ate, 0.4);
 }
 
 }  // namespace
