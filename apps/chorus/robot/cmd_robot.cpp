@@ -1,13 +1,23 @@
 // `chorus robot --config robot.yaml`: one robot process. Replays its robot's share of a
-// simulated mission in scaled real time, exchanges loop closures and runs the distributed
-// back-end with its peers over ENet, keeps everything in OUT/store.log (a restart after kill -9
-// resumes from it), and writes at the end OUT/graph.g2o (Symbol keys), OUT/trajectory.tum and
-// OUT/summary.json; OUT/log.jsonl gets one JSON line per loop closure, round and link sample.
+// simulated mission in scaled real time over ENet with its peers, keeps everything in
+// OUT/store.log (a restart after kill -9 resumes from it) and writes OUT/log.jsonl (one JSON
+// line per start, loop closure, round and link sample), OUT/trajectory_snapshots.jsonl (own
+// coarse poses every snapshot_period_s mission seconds) and at the end OUT/graph.g2o (Symbol
+// keys), OUT/trajectory.tum and OUT/summary.json.
+//
+// Two kinds of mission, told apart by the mission directory:
+//  - keyframe missions (`chorus simulate --keyframes`: DIR/robotK/keyframes.chkf): a KeyframeNode
+//    runs the real front-end with its peers, coarsens and runs the distributed back-end;
+//    graph.g2o is the coarse graph, trajectory.tum the recovered keyframe-level trajectory,
+//    trajectory_coarse.tum the coarse one, graph_keyframes.g2o the keyframe-level loop closures;
+//  - pose-graph missions (`chorus simulate`): a RobotNode replays precomputed loop closures.
+// The `comms:` block injects faults and a connectivity scenario (starting at mission time 0).
 //
 //   chorus robot --print-config > robot0.yaml
 //   chorus robot --config robot0.yaml --json robot0.json
 #include <time.h>
 
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -16,16 +26,21 @@
 
 #include "chorus/comms/transport.h"
 #include "chorus/common/log.h"
+#include "chorus/frontend/messages.h"
 #include "chorus/graph/g2o.h"
 #include "chorus/graph/trajectory.h"
 #include "command.h"
+#include "robot/robot_comms.h"
 #include "robot/robot_config.h"
+#include "robot/robot_outputs.h"
+#include "robot/robot_summary.h"
 
 namespace chorus::app {
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+constexpr const char* kCmd = "robot";
 
 double UnixNow() {
   timespec ts{};
@@ -55,156 +70,215 @@ Result<double> MissionStart(const RobotConfig& c) {
   return t;
 }
 
-json MeasurementJson(const Measurement& m) {
-  return {{"from", m.from.ToString()}, {"to", m.to.ToString()},
-          {"from_key", ToSymbolKey(m.from)}, {"to_key", ToSymbolKey(m.to)}};
+bool IsKeyframeMission(const RobotConfig& c) {
+  return fs::exists(fs::path(c.mission_dir) / ("robot" + std::to_string(c.robot_id)) /
+                    "keyframes.chkf");
 }
 
-json LinkJson(double t_s, const comms::StatsSnapshot& s, const robot::BackendLinkStats& b) {
-  json links = json::array();
-  for (const comms::LinkStats& l : s.links) {
-    json topics = json::object();
-    for (const auto& [name, t] : l.topics)
-      topics[name] = {{"bytes_sent", t.bytes_sent}, {"bytes_received", t.bytes_received}};
-    links.push_back({{"peer", l.peer.value()}, {"up", l.up}, {"socket_bytes_sent", l.socket_bytes_sent},
-                     {"socket_bytes_received", l.socket_bytes_received}, {"rtt_ms", l.rtt_ms},
-                     {"topics", topics}});
+// What both kinds of run share: config, clocks, transport, store, output files.
+struct Process {
+  RobotConfig c;
+  RobotId self;
+  double start_unix_s = 0;
+  comms::SteadyClock clock;
+  MissionClockMap map;
+  std::unique_ptr<comms::Transport> transport;
+  std::unique_ptr<robot::Store> store;
+  robot::OpenSummary opened;
+  std::ofstream log;
+  size_t positions_fed = 0;
+
+  double now_s() const { return comms::NsToSeconds(clock.NowNs()); }
+  double mission_s() const { return (UnixNow() - start_unix_s) * c.replay_speed; }
+  fs::path Out(const std::string& name) const { return fs::path(c.output_dir) / name; }
+};
+
+// Transport with faults and scenario (the mission's length is known once it is loaded).
+Status OpenTransport(Process* p, double mission_duration_s) {
+  auto roster = comms::LoadRoster(p->c.roster);
+  if (!roster.ok()) return roster.status();
+  auto key = comms::LoadTeamKey(roster->team_key_file);
+  if (!key.ok()) return key.status();
+  comms::TransportOptions to;
+  to.self = p->self;
+  to.roster = *roster;
+  to.key = *key;
+  // Mission time 0 on the steady clock (every process of the team derives the same value from
+  // the shared start time).
+  p->map.speed = p->c.replay_speed;
+  p->map.zero_ns = p->clock.NowNs() - comms::SecondsToNs(UnixNow() - p->start_unix_s);
+  CHORUS_RETURN_IF_ERROR(ApplyCommsConfig(p->c, mission_duration_s, p->map, &to));
+  auto transport = comms::CreateEnetTransport(to, &p->clock);
+  if (!transport.ok()) return transport.status();
+  p->transport = std::move(transport).value();
+  auto fed = FeedScenarioPositions(p->c, p->map, p->transport.get());
+  if (!fed.ok()) return fed.status();
+  p->positions_fed = *fed;
+  return Status::Ok();
+}
+
+// Kind-specific outputs.
+Status WriteTrajectories(Process& p, const robot::RobotNode& node) {
+  return WriteTum(node.OwnTrajectory(), p.Out("trajectory.tum").string());
+}
+Status WriteTrajectories(Process& p, const robot::KeyframeNode& node) {
+  auto keyframes = node.KeyframeTrajectory();
+  if (!keyframes.ok()) return keyframes.status();
+  CHORUS_RETURN_IF_ERROR(WriteTum(*keyframes, p.Out("trajectory.tum").string()));
+  CHORUS_RETURN_IF_ERROR(WriteTum(node.OwnTrajectory(), p.Out("trajectory_coarse.tum").string()));
+  auto graph = KeyframeLevelGraph(node, p.c.keyframe.odometry);
+  if (!graph.ok()) return graph.status();
+  G2oWriteOptions wo;
+  wo.key_format = KeyFormat::kSymbol;
+  return WriteG2o(*graph, p.Out("graph_keyframes.g2o").string(), wo);
+}
+std::string Brief(const robot::RobotNode& node) {
+  const robot::NodeStats& s = node.stats();
+  return std::to_string(s.poses) + " poses, " + std::to_string(s.loop_closures_detected) +
+         " loop closures detected, " + std::to_string(s.loop_closures_received) + " received";
+}
+std::string Brief(const robot::KeyframeNode& node) {
+  const robot::KeyframeNodeStats& s = node.stats();
+  return std::to_string(s.keyframes) + " keyframes in " + std::to_string(s.coarse_nodes) +
+         " coarse nodes, " + std::to_string(s.loop_closures_intra) + " intra / " +
+         std::to_string(s.loop_closures_inter) + " inter-robot loop closures; front-end " +
+         s.frontend.BriefReport();
+}
+
+template <typename Node>
+int Drive(Process& p, Node& node, const std::string& json_path) {
+  comms::Transport& t = *p.transport;
+  const double t0 = p.now_s();
+  if (Status st = node.Start(t0); !st.ok()) return Fail(kCmd, st.ToString());
+  json start{{"event", "start"},
+             {"robot", p.self.value()},
+             {"incarnation", t.incarnation()},
+             {"mission_t_s", p.mission_s()},
+             {"store", p.opened.BriefReport()},
+             {"store_dropped_bytes", p.opened.dropped_bytes},
+             {"scenario", p.c.comms.scenario},
+             {"faults", p.c.comms.faults.ToString()},
+             {"positions_fed", p.positions_fed}};
+  start.update(RestoredJson(node));
+  p.log << start.dump() << std::endl;
+  std::cout << "robot " << p.self.value() << ": store " << p.opened.BriefReport() << "; "
+            << RestoredJson(node).dump() << std::endl;
+
+  SnapshotWriter snapshots(p.Out("trajectory_snapshots.jsonl").string());
+  if (!snapshots.ok()) return Fail(kCmd, "cannot open " + p.Out("trajectory_snapshots.jsonl").string());
+  // Snapshot times are multiples of the period (a restarted process continues the series).
+  const double period = p.c.snapshot_period_s;
+  double next_snapshot = std::max(0.0, std::ceil(p.mission_s() / period) * period);
+  LinkStatsTracker links;
+  double next_link_log = t0;
+  auto step = [&](double mission_s) -> Status {
+    CHORUS_RETURN_IF_ERROR(t.Poll(0.002));
+    CHORUS_RETURN_IF_ERROR(node.Step(mission_s, p.now_s()));
+    for (const auto& e : node.TakeEvents()) p.log << EventJson(e).dump() << "\n";
+    while (mission_s >= next_snapshot) {
+      snapshots.Write(next_snapshot, node.agent().in_global_frame(), node.OwnTrajectory());
+      next_snapshot += period;
+    }
+    if (p.now_s() >= next_link_log) {
+      json line = links.Sample(t.Stats(), mission_s);
+      line["backend"] = BackendSummaryJson(node.agent(), node.link().stats());
+      line["backend"].erase("iterations");
+      p.log << line.dump() << std::endl;
+      next_link_log += 1.0;
+    }
+    return Status::Ok();
+  };
+  while (node.stop_reason() == robot::NodeStopReason::kRunning) {
+    if (p.now_s() - t0 > p.c.max_wall_s)
+      return Fail(kCmd, "not done after max_wall_s = " + std::to_string(p.c.max_wall_s) + " s");
+    if (Status st = step(p.mission_s()); !st.ok()) return Fail(kCmd, st.ToString());
   }
-  return {{"event", "link"}, {"t_s", t_s}, {"links", links},
-          {"backend", {{"sent_messages", b.sent_messages}, {"sent_bytes", b.sent_bytes},
-                       {"received_messages", b.received_messages},
-                       {"received_bytes", b.received_bytes}, {"undeliverable", b.undeliverable},
-                       {"undecodable", b.undecodable}, {"peer_restarts", b.peer_restarts}}}};
+  // Keep answering for a moment so that peers get our last acknowledgements and state.
+  for (const double until = p.now_s() + 0.5; p.now_s() < until;)
+    if (Status st = step(p.mission_s()); !st.ok()) break;
+
+  const std::string g2o = p.Out("graph.g2o").string();
+  G2oWriteOptions wo;
+  wo.key_format = KeyFormat::kSymbol;
+  if (Status st = WriteG2o(node.Graph(), g2o, wo); !st.ok()) return Fail(kCmd, st.ToString());
+  if (Status st = WriteTrajectories(p, node); !st.ok()) return Fail(kCmd, st.ToString());
+  json summary{{"robot", p.self.value()},
+               {"stop_reason", robot::ToString(node.stop_reason())},
+               {"incarnation", t.incarnation()},
+               {"mission_t_s", p.mission_s()},
+               {"wall_time_s", p.now_s() - t0},
+               {"store_bytes", p.store->size_bytes()},
+               {"store_syncs", p.store->syncs()},
+               {"scenario", p.c.comms.scenario},
+               {"faults", p.c.comms.faults.ToString()}};
+  summary.update(NodeSummaryJson(node));
+  const comms::StatsSnapshot stats = t.Stats();
+  summary["links"] = links.Json(stats);
+  summary["transport_drops"] = stats.drops.Total();
+  p.log << json{{"event", "end"}, {"summary", summary}}.dump() << std::endl;
+  for (const std::string& path : {p.Out("summary.json").string(), json_path}) {
+    if (path.empty()) continue;
+    std::ofstream out(path);
+    out << summary.dump(1) << "\n";
+    if (!out) return Fail(kCmd, "cannot write " + path);
+  }
+  std::cout << "robot " << p.self.value() << ": " << Brief(node) << "; "
+            << node.agent().led_rounds().size() << " rounds led; wrote " << g2o << ", "
+            << p.Out("trajectory.tum").string() << std::endl;
+  (void)t.Close();
+  return 0;
+}
+
+// The back-end topic's priority and the settings both kinds share, from the config.
+robot::BackendLinkOptions LinkOptions(const RobotConfig& c) {
+  robot::BackendLinkOptions link = c.node.link;
+  link.priority = c.priorities.equal
+                      ? frontend::TopicOf(frontend::TopicClass::kKeyframe).priority
+                      : c.priorities.backend;
+  return link;
 }
 
 int Run(const std::string& config_path, const std::string& json_path, double start_override) {
-  const char* cmd = "robot";
-  RobotConfig c;
-  if (Status st = LoadRobotConfig(config_path, &c); !st.ok()) return Fail(cmd, st.ToString());
+  Process p;
+  if (Status st = LoadRobotConfig(config_path, &p.c); !st.ok()) return Fail(kCmd, st.ToString());
+  RobotConfig& c = p.c;
   if (start_override > 0) c.start_unix_s = start_override;
-  if (!SetLogLevel(c.log_level)) return Fail(cmd, "log_level: unknown level " + c.log_level);
+  if (!SetLogLevel(c.log_level)) return Fail(kCmd, "log_level: unknown level " + c.log_level);
   std::error_code ec;
   fs::create_directories(c.output_dir, ec);
-  if (ec) return Fail(cmd, "cannot create " + c.output_dir + ": " + ec.message());
-  const RobotId self(c.robot_id);
-
-  auto mission = robot::LoadRobotMission(c.mission_dir, self);
-  if (!mission.ok()) return Fail(cmd, mission.status().ToString());
-  robot::OpenSummary opened;
-  auto store = robot::Store::Open((fs::path(c.output_dir) / "store.log").string(), c.store, &opened);
-  if (!store.ok()) return Fail(cmd, store.status().ToString());
+  if (ec) return Fail(kCmd, "cannot create " + c.output_dir + ": " + ec.message());
+  p.self = RobotId(c.robot_id);
+  auto store = robot::Store::Open(p.Out("store.log").string(), c.store, &p.opened);
+  if (!store.ok()) return Fail(kCmd, store.status().ToString());
+  p.store = std::move(store).value();
   auto start = MissionStart(c);
-  if (!start.ok()) return Fail(cmd, start.status().ToString());
+  if (!start.ok()) return Fail(kCmd, start.status().ToString());
+  p.start_unix_s = *start;
+  p.log.open(p.Out("log.jsonl"), std::ios::app);
+  if (!p.log) return Fail(kCmd, "cannot open " + p.Out("log.jsonl").string());
 
-  auto roster = comms::LoadRoster(c.roster);
-  if (!roster.ok()) return Fail(cmd, roster.status().ToString());
-  auto key = comms::LoadTeamKey(roster->team_key_file);
-  if (!key.ok()) return Fail(cmd, key.status().ToString());
-  comms::SteadyClock clock;
-  comms::TransportOptions to;
-  to.self = self;
-  to.roster = *roster;
-  to.key = *key;
-  auto transport = comms::CreateEnetTransport(to, &clock);
-  if (!transport.ok()) return Fail(cmd, transport.status().ToString());
-  comms::Transport& t = **transport;
-
-  robot::RobotNode node(std::move(mission).value(), &t, store->get(), c.node);
-  auto now_s = [&]() { return comms::NsToSeconds(clock.NowNs()); };
-  const double t0 = now_s();
-  if (Status st = node.Start(t0); !st.ok()) return Fail(cmd, st.ToString());
-
-  std::ofstream log(fs::path(c.output_dir) / "log.jsonl", std::ios::app);
-  log << json{{"event", "start"}, {"robot", self.value()}, {"incarnation", t.incarnation()},
-              {"mission_t_s", (UnixNow() - *start) * c.replay_speed},
-              {"store", opened.BriefReport()}, {"store_dropped_bytes", opened.dropped_bytes},
-              {"restored_poses", node.stats().restored_poses},
-              {"restored_loop_closures", node.stats().restored_loop_closures},
-              {"restored_checkpoint", node.stats().restored_checkpoint}}.dump()
-      << std::endl;
-  std::cout << "robot " << self.value() << ": store " << opened.BriefReport() << "; restored "
-            << node.stats().restored_poses << " poses, " << node.stats().restored_loop_closures
-            << " loop closures" << std::endl;
-
-  double next_link_log = t0;
-  while (node.stop_reason() == robot::NodeStopReason::kRunning) {
-    if (now_s() - t0 > c.max_wall_s)
-      return Fail(cmd, "not done after max_wall_s = " + std::to_string(c.max_wall_s) + " s");
-    if (Status st = t.Poll(0.002); !st.ok()) return Fail(cmd, st.ToString());
-    const double mission_s = (UnixNow() - *start) * c.replay_speed;
-    if (Status st = node.Step(mission_s, now_s()); !st.ok()) return Fail(cmd, st.ToString());
-    for (const robot::NodeEvent& e : node.TakeEvents()) {
-      json j{{"event", robot::ToString(e.kind)}, {"t_s", e.t_s}};
-      if (e.kind == robot::NodeEvent::Kind::kRoundEnded) {
-        j["round"] = e.round.round_id;
-        j["brief"] = e.round.BriefReport();
-        j["iterations"] = e.round.iterations;
-        j["members"] = e.round.members.size();
-        j["final_cost"] = e.round.final_cost;
-        j["stop_reason"] = distributed::ToString(e.round.stop_reason);
-      } else {
-        j["id"] = e.id;
-        j["peer"] = e.peer.value();
-        j["measurement"] = MeasurementJson(e.measurement);
-      }
-      log << j.dump() << "\n";
-    }
-    if (now_s() >= next_link_log) {
-      log << LinkJson(mission_s, t.Stats(), node.link().stats()).dump() << std::endl;
-      next_link_log += 1.0;
-    }
+  if (IsKeyframeMission(c)) {
+    auto mission = robot::LoadKeyframeMission(c.mission_dir, p.self);
+    if (!mission.ok()) return Fail(kCmd, mission.status().ToString());
+    if (Status st = OpenTransport(&p, 1e-9 * static_cast<double>(mission->end_t_ns)); !st.ok())
+      return Fail(kCmd, st.ToString());
+    robot::KeyframeNodeOptions o = c.keyframe;
+    o.backend = c.node.backend;
+    o.link = LinkOptions(c);
+    o.checkpoint_period_s = c.node.checkpoint_period_s;
+    o.state_period_s = c.node.state_period_s;
+    o.settle_s = c.node.settle_s;
+    robot::KeyframeNode node(std::move(mission).value(), p.transport.get(), p.store.get(), o);
+    return Drive(p, node, json_path);
   }
-  // Keep answering for a moment so that peers get our last acknowledgements and state.
-  for (const double until = now_s() + 0.5; now_s() < until;) {
-    if (Status st = t.Poll(0.005); !st.ok()) break;
-    (void)node.Step((UnixNow() - *start) * c.replay_speed, now_s());
-  }
-
-  const PoseGraph graph = node.Graph();
-  const std::string g2o = (fs::path(c.output_dir) / "graph.g2o").string();
-  G2oWriteOptions wo;
-  wo.key_format = KeyFormat::kSymbol;
-  if (Status st = WriteG2o(graph, g2o, wo); !st.ok()) return Fail(cmd, st.ToString());
-  const std::string tum = (fs::path(c.output_dir) / "trajectory.tum").string();
-  if (Status st = WriteTum(node.OwnTrajectory(), tum); !st.ok()) return Fail(cmd, st.ToString());
-  const robot::NodeStats& s = node.stats();
-  const auto& b = node.link().stats();
-  json summary{{"robot", self.value()},
-               {"stop_reason", robot::ToString(node.stop_reason())},
-               {"incarnation", t.incarnation()},
-               {"poses", s.poses},
-               {"loop_closures_detected", s.loop_closures_detected},
-               {"loop_closures_received", s.loop_closures_received},
-               {"duplicates_received", s.duplicates_received},
-               {"acks_received", s.acks_received},
-               {"resends", s.resends},
-               {"rejected_messages", s.rejected_messages},
-               {"checkpoints", s.checkpoints},
-               {"restored_poses", s.restored_poses},
-               {"restored_loop_closures", s.restored_loop_closures},
-               {"in_global_frame", node.agent().in_global_frame()},
-               {"rounds_led", node.agent().led_rounds().size()},
-               {"backend_sent_bytes", b.sent_bytes},
-               {"backend_received_bytes", b.received_bytes},
-               {"backend_compute_s", node.agent().compute_s()},
-               {"wall_time_s", now_s() - t0},
-               {"store_bytes", (*store)->size_bytes()},
-               {"store_syncs", (*store)->syncs()}};
-  if (!node.agent().led_rounds().empty())
-    summary["last_round_final_cost"] = node.agent().led_rounds().back().final_cost;
-  log << json{{"event", "end"}, {"summary", summary}}.dump() << std::endl;
-  for (const std::string& p : {(fs::path(c.output_dir) / "summary.json").string(), json_path}) {
-    if (p.empty()) continue;
-    std::ofstream out(p);
-    out << summary.dump(1) << "\n";
-    if (!out) return Fail(cmd, "cannot write " + p);
-  }
-  std::cout << "robot " << self.value() << ": " << s.poses << " poses, "
-            << s.loop_closures_detected << " loop closures detected, " << s.loop_closures_received
-            << " received, " << node.agent().led_rounds().size() << " rounds led; wrote " << g2o
-            << ", " << tum << std::endl;
-  (void)t.Close();
-  return 0;
+  auto mission = robot::LoadRobotMission(c.mission_dir, p.self);
+  if (!mission.ok()) return Fail(kCmd, mission.status().ToString());
+  if (Status st = OpenTransport(&p, 1e-9 * static_cast<double>(mission->end_t_ns)); !st.ok())
+    return Fail(kCmd, st.ToString());
+  robot::NodeOptions o = c.node;
+  o.link = LinkOptions(c);
+  robot::RobotNode node(std::move(mission).value(), p.transport.get(), p.store.get(), o);
+  return Drive(p, node, json_path);
 }
 
 std::function<int()> Setup(CLI::App& sub) {
@@ -224,13 +298,14 @@ std::function<int()> Setup(CLI::App& sub) {
       std::cout << RobotConfigToYaml(RobotConfig{});
       return 0;
     }
-    if (a->config.empty()) return Fail("robot", "--config is required (or --print-config)");
+    if (a->config.empty()) return Fail(kCmd, "--config is required (or --print-config)");
     return Run(a->config, a->json, a->start_unix_s);
   };
 }
 
-CHORUS_REGISTER_COMMAND(kRobot, "robot", "One robot process: mission replay, loop closures, "
-                        "distributed back-end over ENet, durable store", Setup);
+CHORUS_REGISTER_COMMAND(kRobot, "robot", "One robot process: keyframe or pose-graph mission, "
+                        "loop closures with peers, distributed back-end over ENet, durable store",
+                        Setup);
 
 }  // namespace
 }  // namespace chorus::app
