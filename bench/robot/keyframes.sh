@@ -4,6 +4,7 @@
 
 KF_SPEED="${ROBOT_KF_SPEED:-5}"
 KF_SEED=4
+KF_NODE="node: {settle_s: ${ROBOT_KF_SETTLE_S:-1.0}}"
 
 # kf_mission N PATH_M: generates (once) the keyframe mission; prints its directory.
 kf_mission() {
@@ -17,9 +18,10 @@ kf_mission() {
 
 # run_kf_team NAME GROUP N PATH_M KILL_AT_S EXTRA_YAML: one team run in $W/NAME. KILL_AT_S > 0:
 # robot 1 gets SIGKILL that many wall seconds after the mission start and restarts 1.5 s later.
-# EXTRA_YAML is appended to every robot's config (comms, budgets, priorities, frontend).
+# EXTRA_YAML is appended to every robot's config (comms, budgets, priorities, frontend); it
+# must hold the node: block (KF_NODE by default).
 run_kf_team() {
-  local name="$1" group="$2" n="$3" path_m="$4" kill_at="$5" extra="$6" d="$W/$1"
+  local name="$1" group="$2" n="$3" path_m="$4" kill_at="$5" extra="${6:-$KF_NODE}" d="$W/$1"
   local mission
   mission=$(kf_mission "$n" "$path_m")
   mkdir -p "$d"
@@ -49,7 +51,6 @@ replay_speed: $KF_SPEED
 start_unix_s: $start
 max_wall_s: 400
 log_level: warn
-node: {settle_s: 2.0}
 $extra
 YAML
     "$BIN" robot --config "$d/robot$i.yaml" >>"$d/robot$i.txt" 2>&1 &

@@ -19,6 +19,9 @@ chorus_add_test(test_robot_keyframe
   DEPS chorus::robot chorus::sim
   LABELS robot)
 target_include_directories(test_robot_keyframe PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# `chorus robot` processes on a keyframe mission (helper G2; needs the chorus binary).
+chorus_add_test(test_robot_keyframe_multiprocess SOURCES tests/keyframe_multiprocess_test.cpp
+  DEPS chorus::robot nlohmann_json::nlohmann_json LABELS robot)
 
 # Centralized base station (helper G4): robot -> base messages, the BaseStation state machine.
 target_sources(chorus_robot PRIVATE base_messages.cpp base_station.cpp base_station_graph.cpp)
