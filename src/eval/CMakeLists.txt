@@ -8,3 +8,6 @@ chorus_add_test(test_eval
   DEPS chorus::eval)
 
 chorus_add_test(test_eval_run_report SOURCES tests/run_report_test.cpp DEPS chorus::eval)
+# End to end: `chorus run` with 3 robot processes (skips when bin/chorus is not built).
+chorus_add_test(test_eval_run_e2e SOURCES tests/run_report_e2e_test.cpp DEPS chorus::eval
+                LABELS robot TIMEOUT 240)

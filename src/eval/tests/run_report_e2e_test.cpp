@@ -1,0 +1,88 @@
+// End to end: `chorus run` with 3 robot processes on a short tunnels mission at high replay
+// speed; the summary JSON has every Table I / Table II key for dist and cent with sane values,
+// and the report folder holds its files.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "chorus/eval/run_report.h"
+
+namespace chorus::eval {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+TEST(RunEndToEnd, ThreeRobotProcessesGiveTheTables) {
+  const fs::path chorus = fs::path(CHORUS_BIN_DIR) / "chorus";
+  if (!fs::exists(chorus)) GTEST_SKIP() << chorus << " is not built";
+  const fs::path dir = fs::temp_directory_path() / ("chorus_run_e2e_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path out = dir / "run";
+  const fs::path js = dir / "run.json";
+  const std::string command = chorus.string() +
+                              " run --preset tunnels --robots 3 --path-length 120 --seed 4 "
+                              "--speed 25 --settle 10 --max-wall 150 -o " +
+                              out.string() + " --json " + js.string() + " > " +
+                              (dir / "run.txt").string() + " 2>&1";
+  const int rc = std::system(command.c_str());
+  std::ifstream txt(dir / "run.txt");
+  const std::string printed((std::istreambuf_iterator<char>(txt)), std::istreambuf_iterator<char>());
+  ASSERT_EQ(rc, 0) << printed;
+  EXPECT_NE(printed.find("robots alive"), std::string::npos) << printed;  // progress lines
+
+  std::ifstream in(js);
+  const json j = json::parse(in, nullptr, false);
+  ASSERT_FALSE(j.is_discarded());
+  for (const char* sys : {"dist", "cent"}) {
+    for (const char* key : {"ate_m", "bow_matches", "loops", "inlier_fraction", "poses",
+                            "iterations_max", "iterations_median", "opt_time_max_s",
+                            "opt_time_avg_s", "backlog_at_end"})
+      ASSERT_TRUE(j[sys].contains(key)) << sys << "." << key;
+    EXPECT_GT(j[sys]["poses"].get<double>(), 50) << sys;
+    EXPECT_GT(j[sys]["loops"].get<double>(), 0) << sys;
+    const double f = j[sys]["inlier_fraction"].get<double>();
+    EXPECT_GT(f, 0.0);
+    EXPECT_LE(f, 1.0);
+    ASSERT_TRUE(j[sys]["ate_m"].is_number()) << sys << " has no ATE";
+    EXPECT_GT(j[sys]["ate_m"].get<double>(), 0.0);
+    EXPECT_LT(j[sys]["ate_m"].get<double>(), 20.0) << sys;
+    EXPECT_GE(j[sys]["opt_time_max_s"].get<double>(), j[sys]["opt_time_avg_s"].get<double>());
+  }
+  EXPECT_GE(j["dist"]["iterations_max"].get<double>(), j["dist"]["iterations_median"].get<double>());
+  EXPECT_GT(j["dist"]["optimizations"].get<double>(), 0);
+  EXPECT_EQ(j["dist"]["robots"], 3);
+  // Every robot finished with the team (nothing was killed).
+  ASSERT_EQ(j["robots"].size(), 3u);
+  for (const json& r : j["robots"]) EXPECT_EQ(r["last_exit"], "exit 0") << r.dump();
+  // Table II: six directed links, each with traffic.
+  ASSERT_EQ(j["dist"]["links"].size(), 6u);
+  for (const json& l : j["dist"]["links"]) {
+    EXPECT_GT(l["bandwidth_avg_bytes_per_s"].get<double>(), 0.0) << l.dump();
+    EXPECT_GE(l["bandwidth_max_bytes_per_s"].get<double>(), l["bandwidth_avg_bytes_per_s"].get<double>());
+    ASSERT_TRUE(l["delay_max_s"].is_number()) << l.dump();
+    EXPECT_LT(l["delay_max_s"].get<double>(), 5.0);
+  }
+  EXPECT_FALSE(j["series"]["loops_t_s"].empty());
+  EXPECT_FALSE(j["series"]["cent_ate"].empty());
+  // The summary reads back, and the report folder is complete.
+  EXPECT_TRUE(RunReportFromJson(j, js.string()).ok());
+  for (const char* f : {"report.md", "report.html", "summary.json", "graph.g2o", "graph_cent.g2o",
+                        "trajectories/gt/robot0.tum", "trajectories/dist/robot2.tum",
+                        "trajectories/cent/robot1.tum"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  std::ifstream md(out / "report.md");
+  const std::string report((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_NE(report.find("| Dist |"), std::string::npos);
+  EXPECT_NE(report.find("| Cent |"), std::string::npos);
+  EXPECT_NE(report.find("average over links"), std::string::npos);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace chorus::eval
