@@ -11,11 +11,15 @@
 //    graph.g2o is the coarse graph, trajectory.tum the recovered keyframe-level trajectory,
 //    trajectory_coarse.tum the coarse one, graph_keyframes.g2o the keyframe-level loop closures;
 //  - pose-graph missions (`chorus simulate`): a RobotNode replays precomputed loop closures.
+// SIGTERM or SIGINT ends the run early: the outputs are written with stop_reason "stopped".
 // The `comms:` block injects faults and a connectivity scenario (starting at mission time 0).
 //
 //   chorus robot --print-config > robot0.yaml
 //   chorus robot --config robot0.yaml --json robot0.json
+#include <signal.h>
 #include <time.h>
+
+#include <csignal>
 
 #include <cmath>
 #include <filesystem>
@@ -41,6 +45,10 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 constexpr const char* kCmd = "robot";
+
+// SIGTERM / SIGINT: leave the loop, say goodbye and write the outputs (stop_reason "stopped").
+volatile std::sig_atomic_t g_stop_requested = 0;
+void OnStopSignal(int) { g_stop_requested = 1; }
 
 double UnixNow() {
   timespec ts{};
@@ -183,12 +191,15 @@ int Drive(Process& p, Node& node, const std::string& json_path) {
       json line = links.Sample(t.Stats(), mission_s);
       line["backend"] = BackendSummaryJson(node.agent(), node.link().stats());
       line["backend"].erase("iterations");
+      line["backend"].erase("rounds");
       p.log << line.dump() << std::endl;
       next_link_log += 1.0;
     }
     return Status::Ok();
   };
-  while (node.stop_reason() == robot::NodeStopReason::kRunning) {
+  std::signal(SIGTERM, OnStopSignal);
+  std::signal(SIGINT, OnStopSignal);
+  while (node.stop_reason() == robot::NodeStopReason::kRunning && !g_stop_requested) {
     if (p.now_s() - t0 > p.c.max_wall_s)
       return Fail(kCmd, "not done after max_wall_s = " + std::to_string(p.c.max_wall_s) + " s");
     if (Status st = step(p.mission_s()); !st.ok()) return Fail(kCmd, st.ToString());
@@ -203,7 +214,9 @@ int Drive(Process& p, Node& node, const std::string& json_path) {
   if (Status st = WriteG2o(node.Graph(), g2o, wo); !st.ok()) return Fail(kCmd, st.ToString());
   if (Status st = WriteTrajectories(p, node); !st.ok()) return Fail(kCmd, st.ToString());
   json summary{{"robot", p.self.value()},
-               {"stop_reason", robot::ToString(node.stop_reason())},
+               {"stop_reason", node.stop_reason() == robot::NodeStopReason::kRunning
+                                   ? "stopped"
+                                   : robot::ToString(node.stop_reason())},
                {"incarnation", t.incarnation()},
                {"mission_t_s", p.mission_s()},
                {"wall_time_s", p.now_s() - t0},

@@ -49,7 +49,17 @@ json LinkStatsTracker::Sample(const comms::StatsSnapshot& s, double mission_s) {
     json topics = json::object();
     for (const auto& [name, t] : l.topics)
       topics[name] = {{"bytes_sent", t.bytes_sent}, {"bytes_received", t.bytes_received}};
+    // Messages received from this peer so far (all topics): cumulative delay statistics.
+    comms::DelayStats delay;
+    for (const auto& [key, r] : s.received) {
+      if (key.first != l.peer) continue;
+      delay.count += r.delay.count;
+      delay.sum_s += r.delay.sum_s;
+      delay.max_s = std::max(delay.max_s, r.delay.max_s);
+    }
     links.push_back({{"peer", l.peer.value()}, {"up", l.up},
+                     {"delay_avg_s", delay.mean_s()}, {"delay_max_s", delay.max_s},
+                     {"injected_admitted", l.injected.admitted},
                      {"socket_bytes_sent", l.socket_bytes_sent},
                      {"socket_bytes_received", l.socket_bytes_received},
                      {"sent_bytes_per_s", sent_rate}, {"received_bytes_per_s", received_rate},

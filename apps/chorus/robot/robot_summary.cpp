@@ -131,9 +131,13 @@ json FrontendStatsJson(const frontend::FrontendStats& s) {
 json BackendSummaryJson(const distributed::Agent& agent, const robot::BackendLinkStats& b) {
   const auto& rounds = agent.led_rounds();
   std::vector<int> its;
+  json per_round = json::array();
   double compute_max = 0, compute_sum = 0, duration_max = 0, duration_sum = 0;
   for (const distributed::RoundSummary& r : rounds) {
     its.push_back(r.iterations);
+    per_round.push_back({{"round", r.round_id}, {"iterations", r.iterations},
+                         {"time_s", r.leader_compute_s}, {"duration_s", r.end_s - r.start_s},
+                         {"members", r.members.size()}});
     compute_max = std::max(compute_max, r.leader_compute_s);
     compute_sum += r.leader_compute_s;
     duration_max = std::max(duration_max, r.end_s - r.start_s);
@@ -145,6 +149,7 @@ json BackendSummaryJson(const distributed::Agent& agent, const robot::BackendLin
   json j{{"in_global_frame", agent.in_global_frame()},
          {"rounds_led", rounds.size()},
          {"iterations", its},
+         {"rounds", per_round},
          {"iterations_max", sorted.empty() ? 0 : sorted.back()},
          {"iterations_median", sorted.empty() ? 0.0
                                               : (sorted.size() % 2
