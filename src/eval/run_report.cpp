@@ -253,7 +253,8 @@ std::vector<AteTimePoint> SnapshotAteOverTime(
 }
 
 void ComputeLinkTable(const std::vector<LinkSample>& samples, std::vector<LinkRow>* rows,
-                      std::vector<LinkSeries>* series) {
+                      std::vector<LinkSeries>* series, double mission_s_per_wall_s) {
+  const double scale = mission_s_per_wall_s > 0 ? mission_s_per_wall_s : 1.0;
   std::map<std::pair<RobotId, RobotId>, std::vector<const LinkSample*>> by_link;
   for (const LinkSample& s : samples) by_link[{s.self, s.peer}].push_back(&s);
   rows->clear();
@@ -284,7 +285,7 @@ void ComputeLinkTable(const std::vector<LinkSample>& samples, std::vector<LinkRo
       }
       const bool new_epoch = prev && (s->t_s < prev->t_s || s->bytes_sent < prev->bytes_sent);
       if (prev && !new_epoch && s->t_s > prev->t_s) {
-        const double dt = s->t_s - prev->t_s;
+        const double dt = (s->t_s - prev->t_s) / scale;  // wall seconds
         const uint64_t db = s->bytes_sent - prev->bytes_sent;
         ser.t_s.push_back(s->t_s);
         ser.bytes_per_s.push_back(static_cast<double>(db) / dt);
@@ -362,8 +363,10 @@ void ApplySummaryLinks(const std::vector<SummaryLink>& links, std::vector<LinkRo
   };
   for (const SummaryLink& s : links) {
     LinkRow& out = row(s.self, s.peer);  // self sends
-    if (std::isfinite(s.sent_avg_bytes_per_s)) out.bandwidth_avg_bytes_per_s = s.sent_avg_bytes_per_s;
-    if (std::isfinite(s.sent_max_bytes_per_s)) out.bandwidth_max_bytes_per_s = s.sent_max_bytes_per_s;
+    if (out.samples == 0 && std::isfinite(s.sent_avg_bytes_per_s))
+      out.bandwidth_avg_bytes_per_s = s.sent_avg_bytes_per_s;
+    if (out.samples == 0 && std::isfinite(s.sent_max_bytes_per_s))
+      out.bandwidth_max_bytes_per_s = s.sent_max_bytes_per_s;
     LinkRow& in = row(s.peer, s.self);  // self receives
     if (std::isfinite(s.delay_max_s)) {
       in.delay_max_s = s.delay_max_s;

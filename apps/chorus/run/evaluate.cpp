@@ -312,7 +312,7 @@ Result<eval::RunReport> EvaluateRun(const ExperimentOptions& o, const TeamLayout
   }
   r.dist.optimization = eval::SummarizeOptimizations(rounds);
   r.loops_t_s = eval::LoopClosureTimes(logs);
-  eval::ComputeLinkTable(samples, &r.links, &r.bandwidth);
+  eval::ComputeLinkTable(samples, &r.links, &r.bandwidth, o.speed);
   eval::ApplySummaryLinks(summary_links, &r.links);
   r.link_average = eval::AverageLinks(r.links);
 

@@ -179,6 +179,10 @@ TEST(RunReport, LinkTableRatesDelayAndDrop) {
   EXPECT_DOUBLE_EQ(c.delay_max_s, 0.5);
   EXPECT_DOUBLE_EQ(c.delay_avg_s, 0.2);
   EXPECT_DOUBLE_EQ(c.packet_drop_pct, 10.0);  // last cumulative value: 20 of 200
+  // At replay speed 2, a mission second is half a wall second: rates double.
+  std::vector<LinkRow> fast;
+  ComputeLinkTable(s, &fast, &series, 2.0);
+  EXPECT_DOUBLE_EQ(fast[0].bandwidth_max_bytes_per_s, 6000.0);
   const LinkRow avg = AverageLinks(rows);
   EXPECT_DOUBLE_EQ(avg.packet_drop_pct, 10.0);  // only the link that measured it
   EXPECT_DOUBLE_EQ(avg.delay_max_s, 0.5 * (0.003 + 0.5));
@@ -195,7 +199,15 @@ TEST(RunReport, SummaryLinksGiveBandwidthToTheSenderAndDelayToTheReceiver) {
   ApplySummaryLinks(*l0, &rows);
   ASSERT_EQ(rows.size(), 2u);
   EXPECT_EQ(rows[0].from, RobotId(0));  // 0 -> 1: what robot 0 sent
-  EXPECT_DOUBLE_EQ(rows[0].bandwidth_max_bytes_per_s, 900.0);
+  EXPECT_DOUBLE_EQ(rows[0].bandwidth_max_bytes_per_s, 900.0);  // no log samples for it
+  // A link the logs sampled keeps the logs' bandwidth.
+  std::vector<LinkRow> sampled(1);
+  sampled[0].from = RobotId(0);
+  sampled[0].to = RobotId(1);
+  sampled[0].samples = 3;
+  sampled[0].bandwidth_max_bytes_per_s = 50.0;
+  ApplySummaryLinks(*l0, &sampled);
+  EXPECT_DOUBLE_EQ(sampled[0].bandwidth_max_bytes_per_s, 50.0);
   EXPECT_TRUE(std::isnan(rows[0].delay_max_s));
   EXPECT_EQ(rows[1].from, RobotId(1));  // 1 -> 0: what robot 0 received
   EXPECT_DOUBLE_EQ(rows[1].delay_max_s, 0.4);

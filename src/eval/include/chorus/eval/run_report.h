@@ -118,9 +118,10 @@ struct LinkSeries {
   std::vector<double> t_s, bytes_per_s;  // rate over each interval between samples
 };
 // Rows sorted by (from, to). A sample with a time before the previous one of the same link
-// starts a new process epoch (its counters restart); rates are never negative.
+// starts a new process epoch (its counters restart); rates are never negative. Sample times are
+// mission seconds; rates are per wall second, `mission_s_per_wall_s` (the replay speed) apart.
 void ComputeLinkTable(const std::vector<LinkSample>& samples, std::vector<LinkRow>* rows,
-                      std::vector<LinkSeries>* series);
+                      std::vector<LinkSeries>* series, double mission_s_per_wall_s = 1.0);
 // Per-link figures of one robot's summary.json ("links": [{"peer", "delay_avg_s", "delay_max_s",
 // "bandwidth_sent_avg_bytes_per_s", "bandwidth_sent_max_bytes_per_s", "packet_drop"}], any of
 // the figures may be absent). Delay and drop are measured on the incoming direction peer -> self.
@@ -132,9 +133,10 @@ struct SummaryLink {
 };
 Result<std::vector<SummaryLink>> ParseSummaryLinks(const nlohmann::json& summary, RobotId self,
                                                    const std::string& source);
-// Puts the summaries' figures into the rows of the directed links from -> to: bandwidth from the
-// sender's figures, delay ("delivery") and drop from the receiver's; adds rows for links the
-// logs did not sample. Figures the summaries lack keep the log-derived values.
+// Puts the summaries' figures into the rows of the directed links from -> to: delay
+// ("delivery") and drop from the receiver's figures; bandwidth from the sender's only for links
+// the logs did not sample (the logs' rates are the ones plotted over time, so the table keeps
+// their definition). Adds rows for links the logs did not sample.
 void ApplySummaryLinks(const std::vector<SummaryLink>& links, std::vector<LinkRow>* rows);
 // Mean of each figure over the links that measured it (the paper averages over robot pairs).
 LinkRow AverageLinks(const std::vector<LinkRow>& rows);
