@@ -169,6 +169,7 @@ Result<eval::RunReport> EvaluateRun(const ExperimentOptions& o, const TeamLayout
   r.mission_end_s = L.mission_end_s;
   r.stopped_at_s = outcome.stopped_at_s;
   r.stop_reason = outcome.stop_reason;
+  r.notes = L.notes;
   auto gt = LoadGroundTruth(L.mission_dir, n, L.keyframes);
   if (!gt.ok()) return gt.status();
 

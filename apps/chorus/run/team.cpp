@@ -44,12 +44,12 @@ Result<double> MissionEnd(const std::string& mission_dir, int robots, bool keyfr
 
 // The scenario block of every robot config (G2's contract: mission-time units, same seeds for
 // every process so that all agree on the links).
-std::string CommsYaml(const ExperimentOptions& o) {
+std::string CommsYaml(const ExperimentOptions& o, double random_duration_s) {
   if (o.scenario == "full") return "";
   std::ostringstream os;
   os << "comms:\n  scenario: " << o.scenario << "\n  scenario_seed: " << o.seed << "\n";
   if (o.scenario == "random")
-    os << "  random_count: " << o.random_count << "\n  random_duration_s: " << o.random_duration_s
+    os << "  random_count: " << o.random_count << "\n  random_duration_s: " << random_duration_s
        << "\n  mission_duration_s: 0\n";
   else
     os << "  range_m: " << o.range_m << "\n";
@@ -103,6 +103,16 @@ Status PrepareTeam(const ExperimentOptions& o, const std::string& self, const st
   auto end = MissionEnd(L->mission_dir, L->robots, o.keyframes);
   if (!end.ok()) return end.status();
   L->mission_end_s = *end;
+  L->random_duration_s = o.random_duration_s;
+  if (o.scenario == "random" && o.random_count * o.random_duration_s > 0.5 * L->mission_end_s) {
+    L->random_duration_s = 0.15 * L->mission_end_s / std::max(1, o.random_count);
+    std::ostringstream note;
+    note << "random scenario: " << o.random_count << " x " << o.random_duration_s
+         << " s of disconnection do not fit in half of this " << L->mission_end_s
+         << " s mission; each disconnection lasts " << L->random_duration_s
+         << " s instead (15% of the mission in total, the paper's 3 x 90 s of ~1800 s)";
+    L->notes.push_back(note.str());
+  }
 
   // Roster and key.
   const std::string key = (fs::path(L->setup_dir) / "team.key").string();
@@ -128,7 +138,7 @@ Status PrepareTeam(const ExperimentOptions& o, const std::string& self, const st
       << fs::absolute(L->mission_dir).string() << "\noutput_dir: "
       << fs::absolute(L->output_dirs.back()).string() << "\nreplay_speed: " << o.speed
       << "\nmax_wall_s: " << o.max_wall_s << "\nlog_level: warn\n"
-      << CommsYaml(o) << "backend:\n" << backend << o.robot_yaml
+      << CommsYaml(o, L->random_duration_s) << "backend:\n" << backend << o.robot_yaml
       << (o.robot_yaml.empty() || o.robot_yaml.back() == '\n' ? "" : "\n");
     if (!c) return IoError("cannot write " + cfg);
   }

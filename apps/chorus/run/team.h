@@ -25,10 +25,16 @@ struct TeamLayout {
   int robots = 0;
   bool keyframes = false;
   double mission_end_s = 0.0;  // every robot finished its path (mission time)
+  // Random scenario: the disconnection length the robots use (see PrepareTeam).
+  double random_duration_s = 0.0;
+  std::vector<std::string> notes;  // for the report
   std::vector<std::string> configs, output_dirs, stdout_logs;
 };
 
 // Generates the mission and the configs. `robots` is the mission's team size once generated.
+// Random scenario: when random_count disconnections of random_duration_s do not fit in half the
+// mission, their length is scaled to the paper's share (3 x 90 s of a ~1800 s mission: 15% of the
+// mission in total) and a note says so.
 Status PrepareTeam(const ExperimentOptions& options, const std::string& self_exe,
                    const std::string& dir, TeamLayout* layout);
 
