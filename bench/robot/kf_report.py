@@ -77,8 +77,9 @@ for (g, n, p), rs in groups.items():
         f"{med(rs, 'wall_s'):.1f} |")
 out += ['', 'Per directed link of the first run of each case (kB sent by module: backend, '
         'frontend, robot = loop-closure/state topics; average and largest 1-s send rate):', '',
-        '| case | link | backend kB | frontend kB | robot kB | avg B/s | max B/s | packet drop |',
-        '| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |']
+        '| case | link | backend kB | frontend kB | robot kB | avg B/s | max B/s | packet drop '
+        '(incoming) | link downs |',
+        '| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
 for (g, n, p), rs in groups.items():
     if n > 4:
         continue
@@ -86,5 +87,5 @@ for (g, n, p), rs in groups.items():
         out.append(f"| {names.get(g, g)} ({n} robots) | {l['from']} -> {l['to']} | "
                    f"{l.get('backend', 0) / 1e3:.1f} | {l.get('frontend', 0) / 1e3:.1f} | "
                    f"{l.get('robot', 0) / 1e3:.1f} | {l['sent_avg_bytes_per_s']:.0f} | "
-                   f"{l['sent_max_bytes_per_s']:.0f} | {l['packet_drop']:.3f} |")
+                   f"{l['sent_max_bytes_per_s']:.0f} | {l['packet_drop']:.3f} | {l['downs']} |")
 print('\n'.join(out))

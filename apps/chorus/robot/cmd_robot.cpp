@@ -278,6 +278,7 @@ int Run(const std::string& config_path, const std::string& json_path, double sta
     robot::KeyframeNodeOptions o = c.keyframe;
     o.backend = c.node.backend;
     o.link = LinkOptions(c);
+    o.allow_backend_priority_below_frontend = c.priorities.equal;
     o.checkpoint_period_s = c.node.checkpoint_period_s;
     o.state_period_s = c.node.state_period_s;
     o.settle_s = c.node.settle_s;

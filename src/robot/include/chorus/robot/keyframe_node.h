@@ -154,6 +154,9 @@ struct KeyframeNodeOptions {
   // A peer that restarted is kept out of the front-end's reachable set this long, seconds >= 0
   // (default: the front-end's loop-closure resend period).
   double peer_restart_hold_s = 3.0;
+  // Experiments only (`chorus robot` priorities.equal): accept a back-end link priority at or
+  // below the front-end's (3 and below), to measure what the priority scheme buys.
+  bool allow_backend_priority_below_frontend = false;
 
   bool IsValid(std::string* why) const;
 };
