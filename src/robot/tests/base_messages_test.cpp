@@ -101,8 +101,7 @@ TEST(BaseMessages, CorruptBytesAreErrors) {
 std::vector<uint8_t> Forge(uint16_t version, uint8_t kind, uint32_t robot,
                            const std::function<void(ByteWriter&)>& body) {
   ByteWriter w;
-  const char magic[4] = {'C', 'H', 'B', 'S'};
-  w.Bytes(reinterpret_cast<const uint8_t*>(magic), 4);
+  for (char c : {'C', 'H', 'B', 'S'}) w.U8(static_cast<uint8_t>(c));  // the magic
   w.U16(version);
   w.U8(kind);
   w.U32(robot);
