@@ -13,7 +13,23 @@ s = [json.load(open(f'{d}/out/robot{i}/summary.json')) for i in range(n)]
 c = json.load(open(f'{d}/check.json'))
 e = json.load(open(f'{d}/eval.json'))
 lc = e.get('loop_closures', {})
-starts = [json.loads(l) for l in open(f'{d}/out/robot1/log.jsonl') if '"event":"start"' in l]
+
+
+def start_lines(path):
+    # A process killed mid-write leaves a torn last line; the restart's first line follows it.
+    out = []
+    for l in open(path):
+        i = l.rfind('{"event":"start"')
+        if i < 0:
+            continue
+        try:
+            out.append(json.loads(l[i:]))
+        except json.JSONDecodeError:
+            pass
+    return out
+
+
+starts = start_lines(f'{d}/out/robot1/log.jsonl')
 f = [x['frontend'] for x in s]
 
 

@@ -269,6 +269,12 @@ int Run(const std::string& config_path, const std::string& json_path, double sta
   p.start_unix_s = *start;
   p.log.open(p.Out("log.jsonl"), std::ios::app);
   if (!p.log) return Fail(kCmd, "cannot open " + p.Out("log.jsonl").string());
+  // A process killed mid-write left a torn last line: start ours on a fresh one.
+  if (std::ifstream prev(p.Out("log.jsonl"), std::ios::ate | std::ios::binary);
+      prev && prev.tellg() > 0) {
+    prev.seekg(-1, std::ios::end);
+    if (prev.get() != '\n') p.log << "\n";
+  }
 
   if (IsKeyframeMission(c)) {
     auto mission = robot::LoadKeyframeMission(c.mission_dir, p.self);
