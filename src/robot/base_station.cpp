@@ -47,21 +47,9 @@ bool BaseStationOptions::IsValid(std::string* why) const {
 }
 
 SolverOptions CentralSolverOptions(const BaseStationOptions& o) {
-  const distributed::BackendOptions& b = o.backend;
-  SolverOptions so;
-  so.init = InitMethod::kRobust;
-  so.robust = b.robust;
-  so.gnc = b.gnc;
+  SolverOptions so = distributed::CentralizedEquivalent(o.backend);
   so.lm = o.lm;
   so.max_time_s = o.solve_max_time_s;
-  so.robust_init.alignment = b.frame_init.method;
-  so.robust_init.min_inliers = b.frame_init.min_inliers;
-  so.robust_init.min_separation_poses = b.frame_init.min_separation_poses;
-  so.robust_init.translation_floor_m = b.frame_init.translation_floor_m;
-  so.robust_init.translation_drift = b.frame_init.translation_drift;
-  so.robust_init.rotation_floor_rad = b.frame_init.rotation_floor_rad;
-  so.robust_init.rotation_drift_rad_per_m = b.frame_init.rotation_drift_rad_per_m;
-  so.robust_init.gate_probability = b.drift_gate_probability;
   return so;
 }
 

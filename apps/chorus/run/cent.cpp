@@ -9,22 +9,6 @@
 
 namespace chorus::app {
 
-SolverOptions CentralSolverOptions(const distributed::BackendOptions& b) {
-  SolverOptions so;
-  so.init = InitMethod::kRobust;
-  so.robust = b.robust;
-  so.gnc = b.gnc;
-  so.robust_init.alignment = b.frame_init.method;
-  so.robust_init.min_inliers = b.frame_init.min_inliers;
-  so.robust_init.min_separation_poses = b.frame_init.min_separation_poses;
-  so.robust_init.translation_floor_m = b.frame_init.translation_floor_m;
-  so.robust_init.translation_drift = b.frame_init.translation_drift;
-  so.robust_init.rotation_floor_rad = b.frame_init.rotation_floor_rad;
-  so.robust_init.rotation_drift_rad_per_m = b.frame_init.rotation_drift_rad_per_m;
-  so.robust_init.gate_probability = b.drift_gate_probability;
-  return so;
-}
-
 Result<CentralSolve> SolveCentral(const PoseGraph& graph, const SolverOptions& options) {
   PoseGraph g = graph;
   for (Measurement& m : g.measurements) m.weight = 1.0;

@@ -18,10 +18,7 @@
 
 namespace chorus::app {
 
-// The solver options the back-end's options imply (same robust kernel, GNC schedule and
-// frame-initialization rule).
-SolverOptions CentralSolverOptions(const distributed::BackendOptions& backend);
-
+// Solver options: distributed::CentralizedEquivalent(backend options).
 struct CentralSolve {
   SolveResult result;
   double time_s = 0.0;             // wall time of the solve

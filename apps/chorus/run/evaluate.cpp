@@ -318,7 +318,7 @@ Result<eval::RunReport> EvaluateRun(const ExperimentOptions& o, const TeamLayout
   r.link_average = eval::AverageLinks(r.links);
 
   // ---- Cent ----
-  const SolverOptions so = CentralSolverOptions(o.backend);
+  const SolverOptions so = distributed::CentralizedEquivalent(o.backend);
   r.cent.system = "cent";
   r.cent.robots = n;
   r.cent.bow_matches = r.dist.bow_matches;

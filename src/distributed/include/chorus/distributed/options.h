@@ -106,4 +106,9 @@ struct BackendOptions {
   bool IsValid(std::string* why) const;
 };
 
+// The centralized solver configured as the distributed back-end is: robust init with the same
+// frame-initialization rule and drift gate, the same robust kernel and GNC schedule (the
+// centralized baseline of the paper; LM options and time limits stay the solver's defaults).
+SolverOptions CentralizedEquivalent(const BackendOptions& backend);
+
 }  // namespace chorus::distributed
