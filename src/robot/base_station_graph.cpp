@@ -7,24 +7,6 @@
 #include "base_station_impl.h"
 
 namespace chorus::robot {
-namespace {
-
-// Information of a keyframe-level odometry step under the robots' noise model (the formula of
-// KeyframeOdometryNoise, keyframe_node.h; kept here so the base does not need the node).
-Matrix6d OdometryInformation(const KeyframeOdometryNoise& n, const Pose3& T_from_to) {
-  const double length = T_from_to.t.norm();
-  const double angle = Eigen::AngleAxisd(T_from_to.q).angle();
-  const double st = std::max(n.min_translation_sigma_m, n.translation_sigma_fraction * length);
-  const double yaw2 = n.yaw_sigma_rad_per_sqrt_m * n.yaw_sigma_rad_per_sqrt_m * length;
-  const double rot = n.rotation_sigma_per_rad * angle;
-  const double sr = std::max(n.min_rotation_sigma_rad, std::sqrt(yaw2 + rot * rot));
-  Matrix6d info = Matrix6d::Zero();
-  info.diagonal().head<3>().setConstant(1.0 / (st * st));
-  info.diagonal().tail<3>().setConstant(1.0 / (sr * sr));
-  return info;
-}
-
-}  // namespace
 
 void BaseStation::Impl::AddNodeEdges(RobotId robot, size_t index) {
   BaseRobot& r = robots.at(robot);
@@ -38,7 +20,7 @@ void BaseStation::Impl::AddNodeEdges(RobotId robot, size_t index) {
   m.from = GlobalPoseId(robot, PoseId(index - 1));
   m.to = GlobalPoseId(robot, PoseId(index));
   m.T_from_to = prev.T_odom_body.Inverse() * kf.T_odom_body;
-  m.information = OdometryInformation(options.odometry, m.T_from_to);
+  m.information = options.odometry.Information(m.T_from_to);
   m.known_inlier = true;
   edges.push_back({frontend::MapMeasurement(m, prev.anchor, kf.anchor), std::nullopt});
 }
