@@ -12,7 +12,7 @@ chorus_add_proto(chorus_comms FILES ${CMAKE_CURRENT_SOURCE_DIR}/proto/chorus/com
 
 chorus_add_test(test_comms
   SOURCES tests/memory_transport_test.cpp tests/enet_transport_test.cpp tests/units_test.cpp
-          tests/multiprocess_test.cpp
+          tests/multiprocess_test.cpp tests/path_control_test.cpp
   DEPS chorus::comms nlohmann_json::nlohmann_json
   LABELS comms)
 target_include_directories(test_comms PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -6,7 +6,10 @@
 namespace chorus::comms {
 namespace {
 
-constexpr int64_t kBucketNs = 10'000'000'000;  // base RTT: minimum over two 10 s buckets
+// Base RTT: the minimum over the current and the previous kBaseBuckets - 1 buckets of 10 s
+// (2 minutes). A shorter history would take a standing queue that lasts longer than it for the
+// path's base and stop seeing it (LEDBAT keeps 10 minutes for the same reason).
+constexpr int64_t kBucketNs = 10'000'000'000;
 
 }  // namespace
 
@@ -32,11 +35,14 @@ PathControl::PathControl(const PathOptions& options, size_t segment_bytes, doubl
     : options_(options),
       segment_(static_cast<double>(std::max<size_t>(segment_bytes, 1))),
       ack_delay_s_(ack_delay_s),
-      window_(static_cast<double>(options.initial_window_bytes)) {}
+      window_(static_cast<double>(options.initial_window_bytes)) {
+  base_.fill(-1);
+}
 
 void PathControl::Reset() {
   recent_n_ = 0;
-  base_cur_ = base_prev_ = -1;
+  base_.fill(-1);
+  base_n_ = 0;
   bucket_start_ns_ = -1;
   window_ = static_cast<double>(options_.initial_window_bytes);
   slow_start_ = true;
@@ -58,17 +64,20 @@ void PathControl::OnRttSample(double r, int64_t now_ns) {
   recent_[recent_n_ % recent_.size()] = r;
   ++recent_n_;
   if (bucket_start_ns_ < 0 || now_ns - bucket_start_ns_ >= kBucketNs) {
-    base_prev_ = base_cur_;
-    base_cur_ = r;
+    base_[base_n_ % base_.size()] = r;
+    ++base_n_;
     bucket_start_ns_ = now_ns;
   } else {
-    base_cur_ = std::min(base_cur_, r);
+    double& cur = base_[(base_n_ - 1) % base_.size()];
+    cur = std::min(cur, r);
   }
 }
 
 double PathControl::BaseRtt() const {
-  if (base_cur_ < 0) return -1;
-  return base_prev_ < 0 ? base_cur_ : std::min(base_cur_, base_prev_);
+  double m = -1;
+  for (double b : base_)
+    if (b >= 0 && (m < 0 || b < m)) m = b;
+  return m;
 }
 
 double PathControl::CurrentRtt() const {
@@ -112,7 +121,13 @@ double PathControl::rto_s() const {
   double base = options_.initial_rto_s;
   if (samples_ > 0) base = srtt_ + std::max(4 * rttvar_, 0.01) + ack_delay_s_;
   base = std::clamp(base, options_.min_rto_s, options_.max_rto_s);
-  return std::min(options_.max_rto_s, base * backoff_);
+  const double rto = std::min(options_.max_rto_s, base * backoff_);
+  // Never time out a chunk that is merely waiting in a queue the RTT samples have seen: when a
+  // capped link's queue holds the RTT above max_rto_s, a clamped timeout would resend every
+  // chunk several times into that same queue (congestion collapse: 10x the bytes, seen at a
+  // 13.9 kB/s cap). max_rto_s bounds the wait only for silence (stalls, dead routes).
+  if (samples_ == 0) return rto;
+  return std::max(rto, 1.25 * srtt_ + ack_delay_s_);
 }
 
 double PathControl::reorder_window_s() const {

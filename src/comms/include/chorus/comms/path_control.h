@@ -10,10 +10,11 @@
 //    it by 2, 4, ... up to max_backoff, and never beyond max_rto_s: a stall of several seconds
 //    costs a bounded number of retransmissions, and the path recovers as soon as one ack
 //    arrives (ENet's own reliable mode doubles without bound per fragment, which is what made
-//    45 % loss collapse to a crawl).
+//    45 % loss collapse to a crawl). It is never below 1.25 srtt + the ack delay, even above
+//    max_rto_s: a capped link's standing queue is waited for, not refilled with copies.
 //  - Window: bytes of chunks in flight. Delay-based (in the spirit of LEDBAT): the queueing
 //    delay is the minimum of the last few RTT samples minus the path's base RTT (minimum over
-//    the last 10-20 s). Below target_queue_delay_s the window grows (doubling per RTT in slow
+//    the last 110-120 s, so a standing queue of a minute is still seen as one). Below target_queue_delay_s the window grows (doubling per RTT in slow
 //    start, then linearly), above it it shrinks (multiplicatively beyond twice the target).
 //    Random loss does not shrink it: robot radios lose datagrams without being congested, and
 //    a loss-driven window (TCP's) would collapse at 45 % loss. A bandwidth cap shows up as
@@ -82,7 +83,8 @@ class PathControl {
   uint64_t samples_ = 0, timeouts_ = 0;
   std::array<double, 4> recent_{};  // the last RTT samples (ring)
   size_t recent_n_ = 0;
-  double base_cur_ = -1, base_prev_ = -1;  // minimum RTT in the current / previous 10 s bucket
+  std::array<double, 12> base_;  // minimum RTT per 10 s bucket (ring), -1 = none
+  size_t base_n_ = 0;             // buckets started
   int64_t bucket_start_ns_ = -1;
   double window_;
   bool slow_start_ = true;
