@@ -1,12 +1,12 @@
 #!/usr/bin/python3
 """Markdown of the keyframe-mission runs of bench/robot/run (kf_runs.jsonl from kf_row.py).
 
-kf_report.py KF_RUNS_JSONL REPLAY_SPEED LINK_CAP_BYTES_PER_S
+kf_report.py KF_RUNS_JSONL REPLAY_SPEED LINK_CAP_BYTES_PER_S LINK_PACE_BYTES_PER_S
 """
 import collections, json, statistics, sys
 
 runs = [json.loads(l) for l in open(sys.argv[1])]
-speed, cap = sys.argv[2], int(sys.argv[3])
+speed, cap, pace = sys.argv[2], int(sys.argv[3]), int(sys.argv[4])
 groups = collections.OrderedDict()
 for r in runs:
     groups.setdefault((r['group'], r['robots'], r['path_m']), []).append(r)
@@ -53,12 +53,18 @@ out += ['', 'Most verified loop closures are outliers: the simulated tunnels rep
         '(consistent relative poses ~18 m off), as the paper\'s Table I shows for its tunnels.',
         '', '#### Bytes per link per module, link capped below the front-end demand', '',
         f'Two robots; the cap ({cap} B/s on every incoming link, `comms: {{bandwidth_bytes_per_s: '
-        f'{cap}}}`) is half of the front-end\'s bytes on the busiest link of the uncapped 2-robot '
-        'run divided by its wall time. Back-end delay = publish -> delivery of the "backend" '
+        f'{cap}, link_rate_bytes_per_s: {pace}}}`) is half of the front-end\'s bytes on the busiest '
+        'link of the uncapped 2-robot run divided by its wall time; every sender paces each link '
+        f'at {pace} B/s (90% of the cap), so the bottleneck queue stays empty and the sender\'s '
+        'priority queue decides what goes next. Back-end delay = publish -> delivery of the "backend" '
         'topic\'s messages (comms receive statistics, all links, mean weighted by messages and '
         'max). "Equal priorities" = `priorities: {equal: true}` (the back-end at the keyframe '
         'topic\'s priority 1); "front-end off" = `frontend: {intra_robot: false, inter_robot: '
-        'false}` (no loop closures, so the back-end has less to do: compare its bytes).', '',
+        'false}` (no loop closures, so the back-end has less to do: compare its bytes). '
+        'Without the pacing (the congestion windows alone), the same capped run did not finish: '
+        'the unreliable BoW traffic and the reliable streams together kept the 512 kB bottleneck '
+        'queue full, so RTTs reached 36 s and 2/3 of the datagrams were tail-dropped (scratch run, '
+        'commit 3ef0ce1, killed after 190 mission s); the capacity then has to be configured.', '',
         '| case | runs | front-end kB (busiest link) | back-end kB (busiest link) | robot kB '
         '(busiest link) | front-end kB all links | back-end kB all links | back-end messages '
         'received | back-end delay avg s | back-end delay max s | round duration max s | '
