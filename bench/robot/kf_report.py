@@ -66,7 +66,7 @@ out += ['', 'Most verified loop closures are outliers: the simulated tunnels rep
         'queue full, so RTTs reached 36 s and 2/3 of the datagrams were tail-dropped (scratch run, '
         'commit 3ef0ce1, killed after 190 mission s); the capacity then has to be configured. '
         'In-process (memory transport, 14 kB/s cap, 48 kB/s of reliable keyframes offered, '
-        'scratch test in /work/notes/cap_experiment.cpp) the windows alone keep a priority-6 '
+        'a scratch test, not kept) the windows alone keep a priority-6 '
         'topic at 0.64 s mean delay, but 18 kB/s of unreliable frames on top (not windowed) fill '
         'the queue, the reliable chunks time out and are resent at ~160 kB/s, and the delay '
         'becomes 16.6 s: unreliable traffic needs the link pacing.', '',
