@@ -1,5 +1,7 @@
 #include "chorus/distributed/agent.h"
 
+#include <algorithm>
+
 #include "agent_impl.h"
 #include "chorus/common/log.h"
 #include "chorus/common/timer.h"
@@ -55,6 +57,12 @@ Status Agent::SetGraph(const PoseGraph& graph, bool in_global_frame) {
   s.in_global = in_global_frame || s.self == RobotId(0);
   s.T_world_local = Pose3::Identity();
   s.odometry.clear();
+  s.local_poses.clear();
+  for (const auto& [id, node] : s.graph.poses) s.local_poses[id] = node.T_world_body;
+  s.frame_parents.clear();
+  s.frame_ancestors.clear();
+  s.frame_root = s.in_global ? RobotId(0) : s.self;
+  s.frame_root_support = 0;
   s.gate_decisions.clear();
   double path = 0.0;
   const Pose3* prev = nullptr;
@@ -90,6 +98,7 @@ Status Agent::AddPose(const GlobalPoseId& id, const Pose3& T_odom_body, int64_t 
     }
   }
   s.graph.poses[id] = {T, t_ns};
+  s.local_poses[id] = T_odom_body;
   PoseOdometry odo{0.0, T_odom_body.t};
   auto next = s.graph.poses.find(id);
   if (next != s.graph.poses.begin() && std::prev(next)->first.robot == s.self) {
@@ -117,7 +126,16 @@ Status Agent::AddMeasurement(const Measurement& m) {
       return NotFound("measurement refers to missing pose " + id.ToString());
   s.graph.measurements.push_back(m);
   s.RebuildEdgeIndex();
-  ++s.graph_version;
+  if (m.IsInterRobot()) s.frame_data_changed = true;  // new evidence for stage 1
+  // A loop closure with a robot outside the global frame is in no round's problem (rounds join
+  // robots in the global frame): the graph changes for rounds once that robot joins (OnStatus).
+  const RobotId other = m.from.robot == s.self ? m.to.robot : m.from.robot;
+  auto peer = s.peers.find(other);
+  if (m.IsInterRobot() && (peer == s.peers.end() || !peer->second.has_status ||
+                           !peer->second.status.in_global_frame))
+    s.outside_frame_measurements.insert(other);
+  else
+    ++s.graph_version;
   return Status::Ok();
 }
 
@@ -169,7 +187,9 @@ void Agent::Tick(double now_s) {
     s.SendPublicPoses(now_s, false);
     s.last_status_s = now_s;
   }
-  if (!s.in_global && s.frame_data_changed) s.TryFrameInit();
+  if (s.frame_data_changed && s.role == Role::kIdle && s.self != RobotId(0) &&
+      (!s.in_global || s.options.frame_init.recheck))
+    s.TryFrameInit();
   s.CheckRoundTimeouts(now_s);
   if (s.role == Role::kIdle) s.MaybePropose(now_s);
   s.compute_s += t.ElapsedSeconds();
@@ -193,6 +213,10 @@ void Agent::Impl::BroadcastStatus(double /*now*/) {
   st.num_poses = static_cast<uint32_t>(graph.poses.size());
   st.graph_version = graph_version;
   st.round_id = role == Role::kMember || role == Role::kReserved ? round.id : 0;
+  st.frame_epoch = frame_epoch;
+  st.frame_ancestors.assign(frame_ancestors.begin(), frame_ancestors.end());
+  st.frame_root = frame_root;
+  st.frame_root_support = frame_root_support;
   for (RobotId p : reachable) Send(p, st);
 }
 
@@ -221,9 +245,24 @@ void Agent::Impl::FillPublicPoses(RobotId peer, PublicPosesMsg* msg) const {
 void Agent::Impl::OnStatus(const StatusMsg& m, double now) {
   if (m.robot.value() == self.value()) return Drop("status claims to be from this robot");
   PeerInfo& p = peers[m.robot];
+  const bool was_global = p.has_status && p.status.in_global_frame;
   p.status = m;
   p.has_status = true;
+  if (m.in_global_frame && !was_global && outside_frame_measurements.erase(m.robot))
+    ++graph_version;  // loop closures with it now enter rounds
   p.last_seen_s = now;
+  auto epoch = peer_epochs.find(m.robot);
+  if (epoch != peer_epochs.end() && epoch->second != m.frame_epoch) {
+    // The peer re-aligned: decisions on loop closures with it were taken against poses it no
+    // longer has (its new poses follow and overwrite the old ones).
+    for (auto it = gate_decisions.begin(); it != gate_decisions.end();)
+      it = it->first.from.robot == m.robot || it->first.to.robot == m.robot
+               ? gate_decisions.erase(it)
+               : std::next(it);
+    frame_data_changed = true;
+  }
+  peer_epochs[m.robot] = m.frame_epoch;
+  if (frame_parents.count(m.robot)) UpdateAncestors();
 }
 
 void Agent::Impl::OnPublicPoses(const PublicPosesMsg& m, double now) {
@@ -265,24 +304,107 @@ void Agent::Impl::OnWeights(const WeightsMsg& m) {
   }
 }
 
+namespace {
+// Frame roots by strength: robot 0 first, then the one with more support, then the smaller id.
+bool StrongerRoot(std::pair<RobotId, uint32_t> a, std::pair<RobotId, uint32_t> b) {
+  if ((a.first == RobotId(0)) != (b.first == RobotId(0))) return a.first == RobotId(0);
+  if (a.second != b.second) return a.second > b.second;
+  return a.first < b.first;
+}
+}  // namespace
+
+std::pair<RobotId, uint32_t> Agent::Impl::StrongestRoot(const std::set<RobotId>& robots) const {
+  std::optional<std::pair<RobotId, uint32_t>> best;
+  for (RobotId r : robots) {
+    std::pair<RobotId, uint32_t> root{RobotId(0), 0};
+    if (r != RobotId(0)) {
+      auto it = peers.find(r);
+      if (it == peers.end() || !it->second.has_status) continue;
+      root = {it->second.status.frame_root, it->second.status.frame_root_support};
+    }
+    if (!best || StrongerRoot(root, *best)) best = root;
+  }
+  return best.value_or(std::pair<RobotId, uint32_t>{self, 0});
+}
+
+void Agent::Impl::UpdateAncestors() {
+  frame_ancestors = frame_parents;
+  for (RobotId p : frame_parents) {
+    auto it = peers.find(p);
+    if (it == peers.end() || !it->second.has_status) continue;
+    for (RobotId a : it->second.status.frame_ancestors) frame_ancestors.insert(a);
+  }
+  frame_ancestors.erase(self);
+}
+
 void Agent::Impl::TryFrameInit() {
   frame_data_changed = false;
+  const bool recheck = in_global;
+  FrameContext context;
+  context.local_poses = &local_poses;
+  context.odometry = &odometry;
+  // Robots in the global frame through this one: their support is this robot's frame reflected.
+  // A re-check also ignores robots hanging on a weaker root than this one's: two robots on rival
+  // single revisits would otherwise pull each other into their frames in turn.
+  const std::pair<RobotId, uint32_t> own_root{frame_root, frame_root_support};
+  for (const auto& [id, peer] : peers) {
+    if (!peer.has_status || id == RobotId(0)) continue;
+    const StatusMsg& st = peer.status;
+    if (std::find(st.frame_ancestors.begin(), st.frame_ancestors.end(), self) !=
+            st.frame_ancestors.end() ||
+        (recheck && StrongerRoot(own_root, {st.frame_root, st.frame_root_support})))
+      context.excluded.insert(id);
+  }
+  std::map<GlobalPoseId, Pose3> current;
+  if (recheck) {
+    for (const auto& [id, node] : graph.poses) current[id] = node.T_world_body;
+    context.current = &current;
+  }
   auto est = EstimateFrame(self, graph, global_neighbor_poses, neighbor_odometry,
-                           options.frame_init);
+                           options.frame_init, context);
   if (!est.ok()) {
-    Log().warn("robot {}: frame initialization failed: {}", self.value(), est.status().ToString());
+    Log().warn("robot {}: frame {} failed: {}", self.value(),
+               recheck ? "re-check" : "initialization", est.status().ToString());
     return;
   }
-  if (!est->accepted) {
-    Log().debug("robot {}: frame initialization: {}", self.value(), est->message);
+  if (!est->accepted || (recheck && !est->realign)) {
+    Log().debug("robot {}: frame {}: {}", self.value(), recheck ? "re-check" : "initialization",
+                est->message);
+    // The current frame now has independent support through a stronger root: it hangs on that.
+    if (recheck && int(est->current_independent) >= options.frame_init.min_inliers) {
+      const auto root = StrongestRoot(est->current_support_robots);
+      if (StrongerRoot(root, own_root)) {
+        frame_root = root.first;
+        frame_root_support = root.second;
+        frame_parents = est->current_support_robots;
+        UpdateAncestors();
+      }
+    }
     return;
   }
   T_world_local = est->T_world_local;
-  for (auto& [id, node] : graph.poses) node.T_world_body = T_world_local * node.T_world_body;
+  for (auto& [id, node] : graph.poses) node.T_world_body = T_world_local * local_poses.at(id);
+  frame_parents = est->support_robots;
+  UpdateAncestors();
+  {
+    auto root = StrongestRoot(frame_parents);
+    const std::pair<RobotId, uint32_t> link{self, uint32_t(est->inliers)};
+    if (est->acceptance == FrameAcceptance::kSingleRevisit && StrongerRoot(root, link))
+      root = link;  // this revisit is the weakest link
+    frame_root = root.first;
+    frame_root_support = root.second;
+  }
+  if (recheck) {
+    // The old estimate is void: so are the gate decisions taken against it and the anchor.
+    ++frame_epoch;
+    gate_decisions.clear();
+    anchor_value.reset();
+  }
   in_global = true;
   ++graph_version;
   ++poses_version;
-  Log().info("robot {}: in the global frame ({})", self.value(), est->message);
+  Log().info("robot {}: {} the global frame ({}, {})", self.value(),
+             recheck ? "re-aligned in" : "in", ToString(est->acceptance), est->message);
 }
 
 }  // namespace chorus::distributed

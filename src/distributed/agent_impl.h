@@ -50,7 +50,10 @@ struct Agent::Impl {
   std::map<EdgeKey, size_t> edge_index;
   bool in_global = false;
   Pose3 T_world_local;
-  uint64_t graph_version = 0;  // changes of structure (poses, measurements)
+  // Changes of structure a round can see (poses, measurements; the StatusMsg's graph_version):
+  // a loop closure with a robot not (known to be) in the global frame counts once it joins.
+  uint64_t graph_version = 0;
+  std::set<RobotId> outside_frame_measurements;  // such robots, with loop closures waiting
   uint64_t poses_version = 0;  // changes of estimates (also after rounds)
 
   std::set<RobotId> reachable;
@@ -66,6 +69,15 @@ struct Agent::Impl {
   // start from optimized estimates, against which the odometry drift model means nothing.
   std::map<EdgeKey, bool> gate_decisions;
   bool frame_data_changed = false;
+  // Stage 1 state: own poses in the odometry frame (what frame candidates are computed from,
+  // also once aligned), the robots the accepted frame came through (directly, and with theirs),
+  // how often it re-aligned, and the epochs peers announced (a change voids gate decisions).
+  std::map<GlobalPoseId, Pose3> local_poses;
+  std::set<RobotId> frame_parents, frame_ancestors;
+  uint32_t frame_epoch = 0;
+  std::map<RobotId, uint32_t> peer_epochs;
+  RobotId frame_root;  // see StatusMsg::frame_root
+  uint32_t frame_root_support = 0;
   double last_status_s = kNever;
 
   // Rounds.
@@ -98,6 +110,9 @@ struct Agent::Impl {
   void BroadcastStatus(double now);
   void SendPublicPoses(double now, bool force);
   void TryFrameInit();
+  void UpdateAncestors();
+  // The strongest frame root among `robots` in the global frame (robot 0's is itself).
+  std::pair<RobotId, uint32_t> StrongestRoot(const std::set<RobotId>& robots) const;
   void OnStatus(const StatusMsg& m, double now);
   void OnPublicPoses(const PublicPosesMsg& m, double now);
   void OnWeights(const WeightsMsg& m);

@@ -52,6 +52,10 @@ pb::Message ToProto(const Message& message) {
           p->set_num_poses(m.num_poses);
           p->set_graph_version(m.graph_version);
           p->set_round_id(m.round_id);
+          p->set_frame_epoch(m.frame_epoch);
+          for (RobotId r : m.frame_ancestors) p->add_frame_ancestors(r.value());
+          p->set_frame_root(m.frame_root.value());
+          p->set_frame_root_support(m.frame_root_support);
         } else if constexpr (std::is_same_v<T, PublicPosesMsg>) {
           auto* p = out.mutable_public_poses();
           p->set_robot(m.robot.value());
@@ -231,6 +235,10 @@ Result<Message> Decode(const std::string& bytes, size_t max_bytes) {
       m.num_poses = s.num_poses();
       m.graph_version = s.graph_version();
       m.round_id = s.round_id();
+      m.frame_epoch = s.frame_epoch();
+      for (uint32_t r : s.frame_ancestors()) m.frame_ancestors.push_back(RobotId(r));
+      m.frame_root = RobotId(s.frame_root());
+      m.frame_root_support = s.frame_root_support();
       return Message(m);
     }
     case pb::Message::kPublicPoses: {

@@ -44,6 +44,13 @@ bool Fail(std::string* why, const std::string& msg) {
 bool FrameInitOptions::IsValid(std::string* why) const {
   if (min_inliers < 1) return Fail(why, "frame_init.min_inliers must be >= 1");
   if (min_separation_poses < 0) return Fail(why, "frame_init.min_separation_poses must be >= 0");
+  if (!(min_separation_m >= 0.0) || !std::isfinite(min_separation_m))
+    return Fail(why, "frame_init.min_separation_m must be finite and >= 0");
+  if (single_revisit_min_inliers < 0)
+    return Fail(why, "frame_init.single_revisit_min_inliers must be >= 0");
+  if (!(single_revisit_max_competitor_ratio >= 0.0 && single_revisit_max_competitor_ratio <= 1.0))
+    return Fail(why, "frame_init.single_revisit_max_competitor_ratio must be in [0, 1]");
+  if (realign_margin < 1) return Fail(why, "frame_init.realign_margin must be >= 1");
   for (double v : {translation_floor_m, translation_drift, rotation_floor_rad,
                    rotation_drift_rad_per_m})
     if (!(v >= 0.0) || !std::isfinite(v))

@@ -57,6 +57,12 @@ std::vector<Key> Keys(BackendOptions* o) {
   return {
       Scalar("frame_init.min_inliers", &o->frame_init.min_inliers),
       Scalar("frame_init.min_separation_poses", &o->frame_init.min_separation_poses),
+      Scalar("frame_init.min_separation_m", &o->frame_init.min_separation_m),
+      Scalar("frame_init.single_revisit_min_inliers", &o->frame_init.single_revisit_min_inliers),
+      Scalar("frame_init.single_revisit_max_competitor_ratio",
+             &o->frame_init.single_revisit_max_competitor_ratio),
+      Scalar("frame_init.recheck", &o->frame_init.recheck),
+      Scalar("frame_init.realign_margin", &o->frame_init.realign_margin),
       Scalar("frame_init.translation_floor_m", &o->frame_init.translation_floor_m),
       Scalar("frame_init.translation_drift", &o->frame_init.translation_drift),
       Scalar("frame_init.rotation_floor_rad", &o->frame_init.rotation_floor_rad),

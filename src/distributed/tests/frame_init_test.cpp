@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 namespace chorus::distributed {
@@ -22,10 +23,17 @@ struct Scene {
   std::map<GlobalPoseId, Pose3> neighbours;
   uint64_t next_neighbour = 0;
 
-  Scene() {
-    for (int i = 0; i < 100; ++i)
+  // `n` poses `spacing_m` apart.
+  explicit Scene(int n = 100, double spacing_m = 1.0) {
+    for (int i = 0; i < n; ++i)
       graph.poses[GlobalPoseId(kSelf.value(), uint64_t(i))].T_world_body =
-          Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(i, 0.0, 0.0));
+          Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(i * spacing_m, 0.0, 0.0));
+  }
+  // Robot 1's poses under frame T.
+  std::map<GlobalPoseId, Pose3> PosesIn(const Pose3& T) const {
+    std::map<GlobalPoseId, Pose3> out;
+    for (const auto& [id, node] : graph.poses) out[id] = T * node.T_world_body;
+    return out;
   }
   // A loop closure from robot 1's pose i, measured as if robot 1's frame were T_frame.
   void AddLoop(int i, const Pose3& T_frame, std::mt19937_64& rng) {
@@ -78,16 +86,142 @@ TEST(FrameInit, AnAliasingGroupAloneIsNotEnoughEvidence) {
   for (int i = 40; i < 47; ++i) s.AddLoop(i, wrong, rng);  // 7 loops over 6 poses
   s.AddLoop(90, s.T_true, rng);                            // and one true one
   FrameInitOptions o;
+  o.single_revisit_min_inliers = 0;  // the paper's rule alone
   auto est = EstimateFrame(kSelf, s.graph, s.neighbours, {}, o);
   ASSERT_TRUE(est.ok());
-  EXPECT_FALSE(est->accepted) << est->message;  // 40 and 45: 2 independent < min_inliers = 3
+  EXPECT_FALSE(est->accepted) << est->message;  // 40 and 45: < 3 independent
   EXPECT_EQ(est->inliers, 7u);
-  // With the separation rule off, the same group would be taken for 7 pieces of evidence.
+  // With the separation rules off, the same group would be taken for 7 pieces of evidence.
   o.min_separation_poses = 0;
+  o.min_separation_m = 0.0;
   auto naive = EstimateFrame(kSelf, s.graph, s.neighbours, {}, o);
   ASSERT_TRUE(naive.ok());
   EXPECT_TRUE(naive->accepted);
   EXPECT_GT((naive->T_world_local.t - s.T_true.t).norm(), 10.0);
+}
+
+double TranslationError(const FrameEstimate& e, const Pose3& T) {
+  return (e.T_world_local.t - T.t).norm();
+}
+
+// The same look-alike stretch as above: a frame 30 m and 0.3 rad off.
+Pose3 Wrong(const Scene& s) {
+  return s.T_true * Pose3(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ())),
+                          Eigen::Vector3d(30.0, 5.0, 0.0));
+}
+
+TEST(FrameInit, OneStrongRevisitIsAcceptedWithoutACompetitor) {
+  std::mt19937_64 rng(11);
+  Scene s;
+  for (int i = 60; i < 66; ++i) s.AddLoop(i, s.T_true, rng);  // one revisit: 6 poses, 5 m
+  FrameInitOptions o;
+  auto est = EstimateFrame(kSelf, s.graph, s.neighbours, {}, o);
+  ASSERT_TRUE(est.ok()) << est.status().ToString();
+  EXPECT_EQ(est->independent, 1u) << est->message;
+  EXPECT_EQ(est->acceptance, FrameAcceptance::kSingleRevisit) << est->message;
+  EXPECT_LT(TranslationError(*est, s.T_true), 0.3);
+  // The paper's rule alone waits for two more places.
+  o.single_revisit_min_inliers = 0;
+  auto paper = EstimateFrame(kSelf, s.graph, s.neighbours, {}, o);
+  ASSERT_TRUE(paper.ok());
+  EXPECT_FALSE(paper->accepted) << paper->message;
+}
+
+TEST(FrameInit, ARivalGroupOfComparableSizeBlocksTheSingleRevisitRule) {
+  std::mt19937_64 rng(12);
+  Scene s;
+  for (int i = 60; i < 65; ++i) s.AddLoop(i, s.T_true, rng);  // 5 true, one revisit
+  for (int i = 20; i < 24; ++i) s.AddLoop(i, Wrong(s), rng);  // 4 aliased, one stretch
+  FrameInitOptions o;
+  auto est = EstimateFrame(kSelf, s.graph, s.neighbours, {}, o);
+  ASSERT_TRUE(est.ok());
+  EXPECT_EQ(est->inliers, 5u) << est->message;
+  EXPECT_EQ(est->competitor_inliers, 4u) << est->message;
+  EXPECT_FALSE(est->accepted) << est->message;  // 4 > 0.5 * 5: no way to tell them apart
+  // A rival of at most half the size does not block it.
+  Scene t;
+  for (int i = 60; i < 66; ++i) t.AddLoop(i, t.T_true, rng);
+  for (int i = 20; i < 23; ++i) t.AddLoop(i, Wrong(t), rng);
+  auto est2 = EstimateFrame(kSelf, t.graph, t.neighbours, {}, o);
+  ASSERT_TRUE(est2.ok());
+  EXPECT_EQ(est2->acceptance, FrameAcceptance::kSingleRevisit) << est2->message;
+  EXPECT_LT(TranslationError(*est2, t.T_true), 0.3);
+}
+
+TEST(FrameInit, IndependenceIsMeasuredInMetresToo) {
+  // Keyframes 0.2 m apart: 7 aliased loop closures 5 poses (1 m) apart are 7 "independent"
+  // ones by pose count, against 4 true ones 20 m apart.
+  std::mt19937_64 rng(13);
+  Scene s(500, 0.2);
+  for (int i : {100, 200, 300, 400}) s.AddLoop(i, s.T_true, rng);
+  for (int i = 40; i <= 70; i += 5) s.AddLoop(i, Wrong(s), rng);
+  FrameInitOptions o;
+  o.min_separation_m = 0.0;  // poses only (before)
+  auto poses_only = EstimateFrame(kSelf, s.graph, s.neighbours, {}, o);
+  ASSERT_TRUE(poses_only.ok());
+  EXPECT_EQ(poses_only->independent, 7u) << poses_only->message;
+  EXPECT_GT(TranslationError(*poses_only, s.T_true), 10.0);
+  o.min_separation_m = FrameInitOptions{}.min_separation_m;
+  auto metres = EstimateFrame(kSelf, s.graph, s.neighbours, {}, o);
+  ASSERT_TRUE(metres.ok());
+  EXPECT_EQ(metres->independent, 4u) << metres->message;
+  EXPECT_EQ(metres->acceptance, FrameAcceptance::kIndependent);
+  EXPECT_LT(TranslationError(*metres, s.T_true), 0.3);
+}
+
+TEST(FrameInit, RecheckRealignsOnlyForAClearlyBetterHypothesis) {
+  std::mt19937_64 rng(14);
+  Scene s;
+  for (int i = 40; i < 46; ++i) s.AddLoop(i, Wrong(s), rng);  // what it was aligned with
+  FrameInitOptions o;
+  auto first = EstimateFrame(kSelf, s.graph, s.neighbours, {}, o);
+  ASSERT_TRUE(first.ok());
+  ASSERT_EQ(first->acceptance, FrameAcceptance::kSingleRevisit);  // wrongly
+  ASSERT_GT(TranslationError(*first, s.T_true), 10.0);
+  const auto wrong_poses = s.PosesIn(first->T_world_local);
+  FrameContext recheck;
+  recheck.current = &wrong_poses;
+  // Two true places: not clearly better than the aliased stretch (1 + realign_margin = 3).
+  for (int i : {10, 85}) s.AddLoop(i, s.T_true, rng);
+  auto two = EstimateFrame(kSelf, s.graph, s.neighbours, {}, o, recheck);
+  ASSERT_TRUE(two.ok());
+  EXPECT_FALSE(two->realign) << two->message;
+  // A third one is.
+  s.AddLoop(65, s.T_true, rng);
+  auto three = EstimateFrame(kSelf, s.graph, s.neighbours, {}, o, recheck);
+  ASSERT_TRUE(three.ok());
+  EXPECT_EQ(three->current_inliers, 6u) << three->message;
+  EXPECT_TRUE(three->realign) << three->message;
+  EXPECT_LT(TranslationError(*three, s.T_true), 0.3);
+  // Once in the right frame, the same evidence keeps it there.
+  const auto right_poses = s.PosesIn(three->T_world_local);
+  recheck.current = &right_poses;
+  auto again = EstimateFrame(kSelf, s.graph, s.neighbours, {}, o, recheck);
+  ASSERT_TRUE(again.ok());
+  EXPECT_FALSE(again->realign) << again->message;
+  EXPECT_EQ(again->current_independent, 3u) << again->message;
+}
+
+TEST(FrameInit, ExcludedRobotsDoNotCount) {
+  std::mt19937_64 rng(15);
+  Scene s;
+  for (int i : {8, 27, 52, 76, 95}) s.AddLoop(i, s.T_true, rng);
+  FrameContext context;
+  context.excluded = {kOther};
+  auto est = EstimateFrame(kSelf, s.graph, s.neighbours, {}, FrameInitOptions{}, context);
+  ASSERT_TRUE(est.ok());
+  EXPECT_EQ(est->candidates, 0u);
+  EXPECT_FALSE(est->accepted);
+}
+
+TEST(FrameInit, MissingLocalPosesAreAnError) {
+  Scene s;
+  std::map<GlobalPoseId, Pose3> local;  // none
+  FrameContext context;
+  context.local_poses = &local;
+  auto est = EstimateFrame(kSelf, s.graph, s.neighbours, {}, FrameInitOptions{}, context);
+  ASSERT_FALSE(est.ok());
+  EXPECT_NE(est.status().ToString().find("r1:p0"), std::string::npos) << est.status().ToString();
 }
 
 TEST(FrameInit, NoCandidatesIsReportedNotAccepted) {
@@ -104,6 +238,14 @@ TEST(FrameInit, InvalidOptionsAreRejected) {
   std::string why;
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_NE(why.find("min_separation_poses"), std::string::npos) << why;
+  o = FrameInitOptions{};
+  o.single_revisit_max_competitor_ratio = 1.5;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("single_revisit_max_competitor_ratio"), std::string::npos) << why;
+  o = FrameInitOptions{};
+  o.min_separation_m = std::nan("");
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_TRUE(FrameInitOptions{}.IsValid(&why)) << why;
 }
 
 }  // namespace

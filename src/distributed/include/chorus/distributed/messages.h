@@ -41,6 +41,18 @@ struct StatusMsg {
   uint32_t num_poses = 0;
   uint64_t graph_version = 0;  // increments whenever the robot's graph changes
   uint64_t round_id = 0;       // round the robot is in (0: none)
+  // Stage 1: increments each time the robot re-aligns its frame (its poses jumped: loop-closure
+  // decisions taken against its old estimate are void), and the robots its frame came through
+  // (transitively; they must not count its loop closures as support for their own frames).
+  uint32_t frame_epoch = 0;
+  std::vector<RobotId> frame_ancestors;
+  // The weakest link of the robot's frame: the robot whose single-revisit acceptance (the
+  // members of that revisit: frame_root_support) it hangs on, or robot 0 (support 0) when every
+  // link on the way had min_inliers independent members. A re-check only counts robots whose
+  // root is at least as strong, so that two robots hanging on rival revisits do not pull each
+  // other back and forth.
+  RobotId frame_root;
+  uint32_t frame_root_support = 0;
 };
 
 struct PublicPosesMsg {

@@ -27,6 +27,26 @@ struct FrameInitOptions {
   // one perceptual-aliasing event agree with each other but are one piece of evidence. The
   // largest set is the one with the most independent members; it needs min_inliers of them.
   int min_separation_poses = 5;
+  // ...and at least this far apart in odometry path length, metres, so that the rule does not
+  // depend on the pose spacing (at 0.2 m keyframes, 5 poses are 1 m of one aliased corridor;
+  // on 2 m coarsened graphs 10 m is the 5 poses above). 0: poses only.
+  double min_separation_m = 10.0;
+  // Single-revisit rule: a best hypothesis with fewer than min_inliers independent members is
+  // still accepted when it has at least this many members (one strong revisit: the two robots
+  // drove the same stretch; the paper's rule would wait for two more places) and the strongest
+  // hypothesis whose frame disagrees with it has at most single_revisit_max_competitor_ratio of
+  // its members. A wrong acceptance (an aliased stretch) is undone by the re-check below once
+  // other robots' loop closures tell better. 0: off (the paper's rule only).
+  int single_revisit_min_inliers = 4;
+  double single_revisit_max_competitor_ratio = 0.5;
+  // Re-check: an aligned robot (not robot 0) estimates its frame again whenever new loop
+  // closures or neighbour poses arrive between rounds, ignoring robots that are in the global
+  // frame through it; when the best hypothesis disagrees with its current estimate and has at
+  // least realign_margin more independent members than the loop closures consistent with that
+  // estimate, it re-aligns (its poses restart from the new frame and its odometry) and says so
+  // (StatusMsg::frame_epoch), so that robots aligned through it re-check too.
+  bool recheck = true;
+  int realign_margin = 2;
   // Robust single-pose averaging (GNC-TLS) settings.
   PoseAveragingOptions averaging;
   // A candidate's uncertainty is the loop closure's, propagated, plus the drift of this robot's
