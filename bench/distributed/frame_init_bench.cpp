@@ -4,7 +4,8 @@
 // centralized solve of the same graph (distributed::CentralizedEquivalent), all scored against
 // the mission's ground truth.
 //
-//   frame_init_bench DIR            (reads DIR/graph.g2o, DIR/gt/, DIR/loop_closures.csv)
+//   frame_init_bench DIR [LOG_LEVEL]  (reads DIR/graph.g2o, DIR/gt/, DIR/loop_closures.csv;
+//                                      logs to stderr at LOG_LEVEL, default warn)
 //
 // Per system: robots in the global frame (Dist: the agents that stage 1 aligned; Cent: those
 // joined to robot 0 by inter-robot loop closures GNC kept, weight >= 0.5), the ATE over those
@@ -18,6 +19,7 @@
 #include <numeric>
 #include <sstream>
 
+#include "chorus/common/log.h"
 #include "chorus/distributed/team.h"
 #include "chorus/eval/ate.h"
 #include "chorus/graph/io.h"
@@ -129,8 +131,8 @@ Result<json> Distributed(const PoseGraph& team, const distributed::BackendOption
 }
 
 int Main(int argc, char** argv) {
-  if (argc != 2) {
-    std::cerr << "usage: frame_init_bench MISSION_DIR\n";
+  if (argc < 2 || argc > 3 || (argc == 3 && !SetLogLevel(argv[2]))) {
+    std::cerr << "usage: frame_init_bench MISSION_DIR [trace|debug|info|warn|error]\n";
     return 2;
   }
   const std::string dir = argv[1];

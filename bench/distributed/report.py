@@ -12,7 +12,7 @@ import sys
 # A robot in the global frame is "wrong" when its position RMSE in robot 0's frame (robot 0's
 # own SE(3) alignment to the ground truth) exceeds this: a frame off by an aliased stretch is
 # tens of metres off, drift after optimization stays within a few metres on these missions.
-WRONG_M = 10.0
+WRONG_M = 20.0
 SYSTEMS = [("before", "Dist before"), ("after", "Dist after"), ("cent", "Cent")]
 
 

@@ -60,6 +60,8 @@ Status Agent::SetGraph(const PoseGraph& graph, bool in_global_frame) {
   s.local_poses.clear();
   for (const auto& [id, node] : s.graph.poses) s.local_poses[id] = node.T_world_body;
   s.frame_parents.clear();
+  s.frame_support.clear();
+  s.frame_revisit = 0;
   s.frame_ancestors.clear();
   s.frame_root = s.in_global ? RobotId(0) : s.self;
   s.frame_root_support = 0;
@@ -263,6 +265,7 @@ void Agent::Impl::OnStatus(const StatusMsg& m, double now) {
   }
   peer_epochs[m.robot] = m.frame_epoch;
   if (frame_parents.count(m.robot)) UpdateAncestors();
+  if (frame_support.count(m.robot)) UpdateRoot();
 }
 
 void Agent::Impl::OnPublicPoses(const PublicPosesMsg& m, double now) {
@@ -313,18 +316,33 @@ bool StrongerRoot(std::pair<RobotId, uint32_t> a, std::pair<RobotId, uint32_t> b
 }
 }  // namespace
 
-std::pair<RobotId, uint32_t> Agent::Impl::StrongestRoot(const std::set<RobotId>& robots) const {
+std::optional<std::pair<RobotId, uint32_t>> Agent::Impl::Root(const std::set<RobotId>& robots,
+                                                               bool strongest) const {
   std::optional<std::pair<RobotId, uint32_t>> best;
   for (RobotId r : robots) {
     std::pair<RobotId, uint32_t> root{RobotId(0), 0};
     if (r != RobotId(0)) {
       auto it = peers.find(r);
-      if (it == peers.end() || !it->second.has_status) continue;
+      if (it == peers.end() || !it->second.has_status || !it->second.status.in_global_frame)
+        continue;
       root = {it->second.status.frame_root, it->second.status.frame_root_support};
     }
-    if (!best || StrongerRoot(root, *best)) best = root;
+    if (!best || StrongerRoot(root, *best) == strongest) best = root;
   }
-  return best.value_or(std::pair<RobotId, uint32_t>{self, 0});
+  return best;
+}
+
+void Agent::Impl::UpdateRoot() {
+  if (frame_support.empty()) return;  // placed in the global frame by SetGraph, or robot 0
+  // A frame that could not do without some robots is as weak as the weakest of them; one with
+  // redundant support hangs on the strongest.
+  auto root = frame_parents.empty() ? Root(frame_support, true) : Root(frame_parents, false);
+  const std::pair<RobotId, uint32_t> weakest{self, 0};
+  std::pair<RobotId, uint32_t> r = root.value_or(weakest);
+  const std::pair<RobotId, uint32_t> link{self, frame_revisit};
+  if (frame_revisit > 0 && StrongerRoot(r, link)) r = link;  // this revisit is the weakest link
+  frame_root = r.first;
+  frame_root_support = r.second;
 }
 
 void Agent::Impl::UpdateAncestors() {
@@ -344,20 +362,25 @@ void Agent::Impl::TryFrameInit() {
   context.local_poses = &local_poses;
   context.odometry = &odometry;
   // Robots in the global frame through this one: their support is this robot's frame reflected.
-  // A re-check also ignores robots hanging on a weaker root than this one's: two robots on rival
-  // single revisits would otherwise pull each other into their frames in turn.
+  // A re-check also ignores robots hanging on a weaker root than this one's (two robots on rival
+  // single revisits would otherwise pull each other into their frames in turn) and, when this
+  // robot's own revisit is the root, every robot hanging on it.
   const std::pair<RobotId, uint32_t> own_root{frame_root, frame_root_support};
   for (const auto& [id, peer] : peers) {
     if (!peer.has_status || id == RobotId(0)) continue;
     const StatusMsg& st = peer.status;
     if (std::find(st.frame_ancestors.begin(), st.frame_ancestors.end(), self) !=
             st.frame_ancestors.end() ||
-        (recheck && StrongerRoot(own_root, {st.frame_root, st.frame_root_support})))
+        (recheck && (StrongerRoot(own_root, {st.frame_root, st.frame_root_support}) ||
+                     (frame_root == self && st.frame_root == self))))
       context.excluded.insert(id);
   }
   std::map<GlobalPoseId, Pose3> current;
   if (recheck) {
-    for (const auto& [id, node] : graph.poses) current[id] = node.T_world_body;
+    // The accepted frame applied to the odometry, not the optimized estimate: stage 2 bends a
+    // wrongly placed robot part of the way towards its true loop closures, and the bent
+    // trajectory implies a different frame at every pose.
+    for (const auto& [id, T] : local_poses) current[id] = T_world_local * T;
     context.current = &current;
   }
   auto est = EstimateFrame(self, graph, global_neighbor_poses, neighbor_odometry,
@@ -370,30 +393,23 @@ void Agent::Impl::TryFrameInit() {
   if (!est->accepted || (recheck && !est->realign)) {
     Log().debug("robot {}: frame {}: {}", self.value(), recheck ? "re-check" : "initialization",
                 est->message);
-    // The current frame now has independent support through a stronger root: it hangs on that.
-    if (recheck && int(est->current_independent) >= options.frame_init.min_inliers) {
-      const auto root = StrongestRoot(est->current_support_robots);
-      if (StrongerRoot(root, own_root)) {
-        frame_root = root.first;
-        frame_root_support = root.second;
-        frame_parents = est->current_support_robots;
-        UpdateAncestors();
-      }
+    // The current frame now has independent support: it no longer hangs on its revisit.
+    if (recheck && frame_revisit > 0 &&
+        int(est->current_independent) >= options.frame_init.min_inliers) {
+      frame_revisit = 0;
+      frame_support = est->current_support_robots;
+      UpdateRoot();
     }
     return;
   }
   T_world_local = est->T_world_local;
   for (auto& [id, node] : graph.poses) node.T_world_body = T_world_local * local_poses.at(id);
-  frame_parents = est->support_robots;
+  frame_support = est->support_robots;
+  frame_parents = est->critical_robots;
+  frame_revisit =
+      est->acceptance == FrameAcceptance::kSingleRevisit ? uint32_t(est->inliers) : 0;
   UpdateAncestors();
-  {
-    auto root = StrongestRoot(frame_parents);
-    const std::pair<RobotId, uint32_t> link{self, uint32_t(est->inliers)};
-    if (est->acceptance == FrameAcceptance::kSingleRevisit && StrongerRoot(root, link))
-      root = link;  // this revisit is the weakest link
-    frame_root = root.first;
-    frame_root_support = root.second;
-  }
+  UpdateRoot();
   if (recheck) {
     // The old estimate is void: so are the gate decisions taken against it and the anchor.
     ++frame_epoch;
@@ -403,8 +419,11 @@ void Agent::Impl::TryFrameInit() {
   in_global = true;
   ++graph_version;
   ++poses_version;
-  Log().info("robot {}: {} the global frame ({}, {})", self.value(),
-             recheck ? "re-aligned in" : "in", ToString(est->acceptance), est->message);
+  std::string ignored;
+  for (RobotId r : context.excluded) ignored.append(" ").append(std::to_string(r.value()));
+  Log().info("robot {}: {} the global frame ({}, {}; ignored:{})", self.value(),
+             recheck ? "re-aligned in" : "in", ToString(est->acceptance), est->message,
+             ignored.empty() ? " none" : ignored);
 }
 
 }  // namespace chorus::distributed

@@ -73,7 +73,10 @@ struct Agent::Impl {
   // also once aligned), the robots the accepted frame came through (directly, and with theirs),
   // how often it re-aligned, and the epochs peers announced (a change voids gate decisions).
   std::map<GlobalPoseId, Pose3> local_poses;
-  std::set<RobotId> frame_parents, frame_ancestors;
+  // frame_support: robots with members in the accepted hypothesis; frame_parents: those it
+  // could not do without; frame_revisit: its members when accepted on a single revisit (else 0).
+  std::set<RobotId> frame_support, frame_parents, frame_ancestors;
+  uint32_t frame_revisit = 0;
   uint32_t frame_epoch = 0;
   std::map<RobotId, uint32_t> peer_epochs;
   RobotId frame_root;  // see StatusMsg::frame_root
@@ -111,8 +114,12 @@ struct Agent::Impl {
   void SendPublicPoses(double now, bool force);
   void TryFrameInit();
   void UpdateAncestors();
-  // The strongest frame root among `robots` in the global frame (robot 0's is itself).
-  std::pair<RobotId, uint32_t> StrongestRoot(const std::set<RobotId>& robots) const;
+  // The strongest (or weakest) frame root among `robots` in the global frame as their last
+  // status gives it (robot 0's is itself); nullopt when none is known.
+  std::optional<std::pair<RobotId, uint32_t>> Root(const std::set<RobotId>& robots,
+                                                   bool strongest) const;
+  // frame_root from frame_support / frame_parents / frame_revisit and the peers' roots.
+  void UpdateRoot();
   void OnStatus(const StatusMsg& m, double now);
   void OnPublicPoses(const PublicPosesMsg& m, double now);
   void OnWeights(const WeightsMsg& m);

@@ -186,12 +186,19 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
     }
     CHORUS_ASSIGN_OR_RETURN(out.T_world_local,
                             LeastSquaresFrame(c, best.members, options.averaging));
-    // The strongest competitor: a hypothesis whose seed the best frame does not explain.
+    // The strongest competitor: a hypothesis whose seed the best frame does not explain and
+    // that shares at most half its members with the best (not the same evidence seen from a
+    // slightly different frame).
     Candidate frame_of_best = c[best.members.front()];
     frame_of_best.T_world_local = out.T_world_local;
+    std::vector<bool> in_best(c.size(), false);
+    for (size_t k : best.members) in_best[k] = true;
     Hypothesis competitor;
     for (size_t k = 0; k < c.size(); ++k) {
       if (Agree(frame_of_best, c[k], drift)) continue;
+      size_t shared = 0;
+      for (size_t j : h[k].members) shared += in_best[j];
+      if (2 * shared > h[k].members.size()) continue;
       if (h[k].Beats(competitor)) competitor = h[k];
     }
     out.competitor_inliers = competitor.members.size();
@@ -210,8 +217,22 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
     out.acceptance = FrameAcceptance::kSingleRevisit;
   }
   out.accepted = out.acceptance != FrameAcceptance::kRejected;
+  if (out.acceptance == FrameAcceptance::kSingleRevisit) {
+    out.critical_robots = out.support_robots;
+  } else if (out.accepted) {
+    for (RobotId r : out.support_robots) {
+      std::vector<size_t> without;
+      for (size_t k : best.members)
+        if (c[k].other.robot != r) without.push_back(k);
+      if (int(Independent(without, c, options)) < options.min_inliers)
+        out.critical_robots.insert(r);
+    }
+  }
   out.message = std::to_string(out.inliers) + " of " + std::to_string(out.candidates) +
                 " candidates agree, " + std::to_string(out.independent) + " independent";
+  out.message += " (robots";
+  for (RobotId r : out.support_robots) out.message.append(" ").append(std::to_string(r.value()));
+  out.message += ")";
   if (out.competitor_inliers > 0)
     out.message += "; competitor " + Count(out.competitor_inliers, out.competitor_independent);
   if (out.acceptance == FrameAcceptance::kSingleRevisit)

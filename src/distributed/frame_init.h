@@ -35,8 +35,9 @@ struct FrameEstimate {
   // The strongest hypothesis whose frame disagrees with the best one (kConsensus).
   size_t competitor_inliers = 0;
   size_t competitor_independent = 0;
-  // Robots whose loop closures are members of the best hypothesis.
-  std::set<RobotId> support_robots;
+  // Robots whose loop closures are members of the best hypothesis, and those of them without
+  // whose members it would not be accepted (the robots its frame depends on).
+  std::set<RobotId> support_robots, critical_robots;
   // Re-check (FrameContext::current given): candidates consistent with the current estimate,
   // and whether the best hypothesis clearly beats it (then T_world_local is the new frame).
   size_t current_inliers = 0;
@@ -56,9 +57,9 @@ struct FrameContext {
   // Robots whose loop closures must not count: those in the global frame through this robot
   // (their support would be this robot's own frame, reflected).
   std::set<RobotId> excluded;
-  // Re-check of an aligned robot: its current estimates in the global frame (the graph's poses).
-  // The frame they imply at each candidate's own pose seeds a hypothesis as a candidate does;
-  // the best of those is the current estimate's support.
+  // Re-check of an aligned robot: its current estimates in the global frame (the agent passes
+  // its accepted frame applied to its odometry). The frame they imply at each candidate's own
+  // pose seeds a hypothesis as a candidate does; the best of those is the current support.
   const std::map<GlobalPoseId, Pose3>* current = nullptr;
 };
 

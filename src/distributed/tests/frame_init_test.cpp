@@ -137,11 +137,11 @@ TEST(FrameInit, ARivalGroupOfComparableSizeBlocksTheSingleRevisitRule) {
   ASSERT_TRUE(est.ok());
   EXPECT_EQ(est->inliers, 5u) << est->message;
   EXPECT_EQ(est->competitor_inliers, 4u) << est->message;
-  EXPECT_FALSE(est->accepted) << est->message;  // 4 > 0.5 * 5: no way to tell them apart
-  // A rival of at most half the size does not block it.
+  EXPECT_FALSE(est->accepted) << est->message;  // 4 > 0.25 * 5: no way to tell them apart
+  // A lone rival (at most a quarter of the size) does not block it.
   Scene t;
   for (int i = 60; i < 66; ++i) t.AddLoop(i, t.T_true, rng);
-  for (int i = 20; i < 23; ++i) t.AddLoop(i, Wrong(t), rng);
+  t.AddLoop(20, Wrong(t), rng);
   auto est2 = EstimateFrame(kSelf, t.graph, t.neighbours, {}, o);
   ASSERT_TRUE(est2.ok());
   EXPECT_EQ(est2->acceptance, FrameAcceptance::kSingleRevisit) << est2->message;

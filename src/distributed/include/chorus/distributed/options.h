@@ -38,7 +38,7 @@ struct FrameInitOptions {
   // its members. A wrong acceptance (an aliased stretch) is undone by the re-check below once
   // other robots' loop closures tell better. 0: off (the paper's rule only).
   int single_revisit_min_inliers = 4;
-  double single_revisit_max_competitor_ratio = 0.5;
+  double single_revisit_max_competitor_ratio = 0.25;
   // Re-check: an aligned robot (not robot 0) estimates its frame again whenever new loop
   // closures or neighbour poses arrive between rounds, ignoring robots that are in the global
   // frame through it; when the best hypothesis disagrees with its current estimate and has at
