@@ -2,6 +2,7 @@
 
 #include <Eigen/LU>
 #include <cmath>
+#include <iterator>
 #include <sstream>
 
 namespace chorus::frontend {
@@ -15,6 +16,9 @@ bool CoarseningOptions::IsValid(std::string* why) const {
     return fail("coarsening.distance_m must be finite and >= 0");
   }
   if (!(max_rotation_rad >= 0)) return fail("coarsening.max_rotation_rad must be >= 0");
+  if (information != CoarseInformation::kChain && information != CoarseInformation::kCrossingStep) {
+    return fail("coarsening.information must be chain or crossing_step");
+  }
   return true;
 }
 
@@ -45,6 +49,7 @@ Result<CoarseAnchor> Coarsener::Add(PoseId pose, const Pose3& T_odom_body) {
   if (start_new) {
     node_poses_.push_back(T_odom_body);
     node_sizes_.push_back(0);
+    node_first_.push_back(pose);
     ++num_nodes_;
   }
   CoarseAnchor anchor;
@@ -122,12 +127,44 @@ Result<CoarseGraph> CoarsenGraph(const PoseGraph& keyframes, const CoarseningOpt
   out.summary.keyframes = keyframes.poses.size();
   out.summary.nodes = out.graph.poses.size();
   out.summary.measurements_in = keyframes.measurements.size();
+
+  // Odometry steps: known inliers from a pose to its robot's next pose (the first one of each
+  // pair; its index marks where the node edge goes).
+  std::map<GlobalPoseId, size_t> step_of;  // keyed by the step's `from`
+  for (size_t k = 0; k < keyframes.measurements.size(); ++k) {
+    const Measurement& m = keyframes.measurements[k];
+    if (!m.known_inlier || m.IsInterRobot() || !keyframes.HasPose(m.from)) continue;
+    auto next = std::next(keyframes.poses.find(m.from));
+    if (next == keyframes.poses.end() || next->first != m.to) continue;
+    step_of.try_emplace(m.from, k);
+  }
+  auto source_of = [&](RobotId robot) -> StepSource {
+    return [&, robot](PoseId from, PoseId to, const Pose3&) -> Result<OdometryStep> {
+      auto it = step_of.find(GlobalPoseId(robot, from));
+      if (it == step_of.end()) {
+        return InvalidArgument("coarsening: no odometry measurement between consecutive poses " +
+                               GlobalPoseId(robot, from).ToString() + " and " +
+                               GlobalPoseId(robot, to).ToString());
+      }
+      const Measurement& m = keyframes.measurements[it->second];
+      return OdometryStep{m.T_from_to, m.information};
+    };
+  };
+  const bool chain = options.information == CoarseInformation::kChain;
   auto find = [&](const GlobalPoseId& id) -> const CoarseAnchor* {
     if (auto it = out.anchors.find(id); it != out.anchors.end()) return &it->second;
     if (auto it = external.find(id); it != external.end()) return &it->second;
     return nullptr;
   };
-  for (const Measurement& m : keyframes.measurements) {
+  // Covariance of a keyframe's offset in its node (zero: exact, for external anchors).
+  auto offset_covariance = [&](const GlobalPoseId& id) -> Result<Matrix6d> {
+    if (!chain || !keyframes.HasPose(id)) return Matrix6d(Matrix6d::Zero());
+    CHORUS_ASSIGN_OR_RETURN(ChainedPose c,
+                            coarseners.at(id.robot).ChainInNode(id.pose, source_of(id.robot)));
+    return c.covariance;
+  };
+  for (size_t k = 0; k < keyframes.measurements.size(); ++k) {
+    const Measurement& m = keyframes.measurements[k];
     const CoarseAnchor* a = find(m.from);
     const CoarseAnchor* b = find(m.to);
     if (a == nullptr || b == nullptr) {
@@ -139,8 +176,19 @@ Result<CoarseGraph> CoarsenGraph(const PoseGraph& keyframes, const CoarseningOpt
       ++out.summary.measurements_internal;
       continue;
     }
-    Measurement c = MapMeasurement(m, *a, *b);
-    // Odometry between the last keyframe of a node and the first of the next stays odometry.
+    auto step = step_of.find(m.from);
+    if (step != step_of.end() && step->second == k) {
+      // The odometry step crossing into node b: the node's odometry edge stays odometry.
+      CHORUS_ASSIGN_OR_RETURN(
+          Measurement c,
+          coarseners.at(m.from.robot).NodeOdometry(b->node.pose.value(), source_of(m.from.robot)));
+      out.graph.measurements.push_back(std::move(c));
+      ++out.summary.measurements_mapped;
+      continue;
+    }
+    CHORUS_ASSIGN_OR_RETURN(Matrix6d cov_a, offset_covariance(m.from));
+    CHORUS_ASSIGN_OR_RETURN(Matrix6d cov_b, offset_covariance(m.to));
+    CHORUS_ASSIGN_OR_RETURN(Measurement c, MapMeasurement(m, *a, cov_a, *b, cov_b));
     c.known_inlier = m.known_inlier;
     out.graph.measurements.push_back(std::move(c));
     ++out.summary.measurements_mapped;

@@ -194,7 +194,7 @@ Status BaseStation::AddKeyframe(RobotId robot, uint64_t index, const Pose3& T_od
   d.stats.coarse_nodes = 0;
   for (const auto& [id, rr] : d.robots) d.stats.coarse_nodes += rr.coarsener.num_nodes();
   d.pending.push_back(GlobalPoseId(robot, PoseId(index)));
-  d.AddNodeEdges(robot, index);
+  CHORUS_RETURN_IF_ERROR(d.AddNodeEdges(robot, index));
   (void)now_s;
   return Status::Ok();
 }

@@ -5,24 +5,28 @@
 #include <functional>
 
 #include "base_station_impl.h"
+#include "chorus/common/check.h"
+#include "chorus/common/log.h"
 
 namespace chorus::robot {
 
-void BaseStation::Impl::AddNodeEdges(RobotId robot, size_t index) {
+Status BaseStation::Impl::AddNodeEdges(RobotId robot, size_t index) {
   BaseRobot& r = robots.at(robot);
   const BaseKeyframe& kf = r.keyframes[index];
-  if (index > 0 && r.keyframes[index - 1].anchor.node == kf.anchor.node) return;  // same node
+  if (index > 0 && r.keyframes[index - 1].anchor.node == kf.anchor.node) return Status::Ok();
   changed = true;
-  if (index == 0) return;
-  // The keyframe-level odometry edge that crosses into the new node, mapped to the nodes.
-  const BaseKeyframe& prev = r.keyframes[index - 1];
-  Measurement m;
-  m.from = GlobalPoseId(robot, PoseId(index - 1));
-  m.to = GlobalPoseId(robot, PoseId(index));
-  m.T_from_to = prev.T_odom_body.Inverse() * kf.T_odom_body;
-  m.information = options.odometry.Information(m.T_from_to);
-  m.known_inlier = true;
-  edges.push_back({frontend::MapMeasurement(m, prev.anchor, kf.anchor), std::nullopt});
+  if (index == 0) return Status::Ok();
+  // The odometry edge into the new node: the keyframe steps from the previous node's anchor
+  // keyframe composed with their covariance (options.frontend.coarsening.information).
+  Result<Measurement> m = r.coarsener.NodeOdometry(kf.anchor.node.pose.value(),
+                                                   frontend::StepsFromModel(options.odometry));
+  if (!m.ok()) {
+    return Status(m.status().code(), "base station: robot " + std::to_string(robot.value()) +
+                                         " keyframe " + std::to_string(index) + ": " +
+                                         m.status().message());
+  }
+  edges.push_back({*m, std::nullopt});
+  return Status::Ok();
 }
 
 void BaseStation::Impl::AddLoopClosure(const frontend::LoopClosure& lc, double now_s) {
@@ -34,7 +38,23 @@ void BaseStation::Impl::AddLoopClosure(const frontend::LoopClosure& lc, double n
     e.internal = true;
     ++stats.loop_closures_internal;
   } else {
-    Measurement coarse = frontend::MapMeasurement(lc.measurement, lc.from_anchor, lc.to_anchor);
+    // Every keyframe is here: both offsets carry their within-node chains.
+    const frontend::StepSource steps = frontend::StepsFromModel(options.odometry);
+    const Measurement& m = lc.measurement;
+    Result<frontend::ChainedPose> a =
+        robots.at(m.from.robot).coarsener.ChainInNode(m.from.pose, steps);
+    Result<frontend::ChainedPose> b = robots.at(m.to.robot).coarsener.ChainInNode(m.to.pose, steps);
+    CHORUS_CHECK_MSG(a.ok() && b.ok(), "base station: a verified keyframe is not coarsened");
+    Result<Measurement> mapped =
+        frontend::MapMeasurement(m, lc.from_anchor, a->covariance, lc.to_anchor, b->covariance);
+    Measurement coarse;
+    if (mapped.ok()) {
+      coarse = *mapped;
+    } else {  // a numerically degenerate information: exact offsets, said in the log
+      Log().warn("base station: loop closure {}:{} mapped with exact offsets: {}",
+                 lc.id.verifier.value(), lc.id.seq, mapped.status().message());
+      coarse = frontend::MapMeasurement(m, lc.from_anchor, lc.to_anchor);
+    }
     coarse.known_inlier = false;
     coarse.weight = 1.0;
     edges.push_back({coarse, lc.id});

@@ -90,7 +90,7 @@ struct BaseStation::Impl {
   void VerifyNext(double now_s);
   void Verify(const BaseCandidate& c, double now_s);
   // base_station_graph.cpp
-  void AddNodeEdges(RobotId robot, size_t index);
+  Status AddNodeEdges(RobotId robot, size_t index);
   void AddLoopClosure(const frontend::LoopClosure& lc, double now_s);
   PoseGraph BuildGraph() const;
   Status Solve(double now_s);

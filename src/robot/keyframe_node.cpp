@@ -117,7 +117,9 @@ Status KeyframeNode::Restore(double now_s) {
       return FailedPrecondition(where + "stored odometry of keyframe " +
                                 std::to_string(pose.value()) + " is not next in the stream");
 
-  // Loop closures first: the front-end must know them before the keyframes are replayed.
+  // Loop closures first: the front-end must know them before the keyframes are replayed (their
+  // coarse measurements after: the within-node chains need the keyframes).
+  std::vector<frontend::LoopClosure> restored;
   for (const auto& [key, rec] : c.peer_data) {
     if (rec.topic != kLoopClosureDataTopic) continue;
     const std::string source =
@@ -128,8 +130,10 @@ Status KeyframeNode::Restore(double now_s) {
                                 std::to_string(lc.id.verifier.value()) + ":" +
                                 std::to_string(lc.id.seq));
     for (const GlobalPoseId& p : {lc.measurement.from, lc.measurement.to})
-      if (p.robot == self && p.pose.value() >= total)
-        return FailedPrecondition(source + ": keyframe " + p.ToString() + " is beyond the stream");
+      if (p.robot == self && p.pose.value() >= n)
+        return FailedPrecondition(source + ": keyframe " + p.ToString() +
+                                  " is beyond the stored keyframes (" + std::to_string(n) +
+                                  " of a stream of " + std::to_string(total) + ")");
     bool acked = false;
     if (lc.id.verifier == self && !lc.intra_robot) {
       const auto ack = std::make_tuple(lc.measurement.to.robot.value(),
@@ -143,7 +147,7 @@ Status KeyframeNode::Restore(double now_s) {
       ++stats_.restored_acks;
     }
     ++stats_.restored_loop_closures;
-    OnLoopClosure(lc, lc.time_s, /*restored=*/true);
+    restored.push_back(std::move(lc));
   }
 
   // The stored keyframes, in order, into the front-end and the coarse graph.
@@ -158,6 +162,7 @@ Status KeyframeNode::Restore(double now_s) {
   }
   next_keyframe_ = n;
   stats_.restored_keyframes = n;
+  for (const frontend::LoopClosure& lc : restored) OnLoopClosure(lc, lc.time_s, /*restored=*/true);
 
   // The back-end: coarse nodes (from the checkpoint when it is in the global frame) and the
   // loop closures whose own nodes exist.
@@ -197,16 +202,19 @@ Status KeyframeNode::AddKeyframe(vision::Keyframe keyframe, const Pose3& T_odom_
   const frontend::CoarseAnchor* anchor = coarsener.Find(pose);
   CHORUS_CHECK(anchor != nullptr);
   if (anchor->node.pose.value() != nodes_.size()) return Status::Ok();  // joins the last node
-  // A new coarse node, posed at its anchor keyframe; the odometry edge into it is the keyframe
-  // edge that crosses into it.
+  // A new coarse node, posed at its anchor keyframe; the odometry edge into it composes the
+  // keyframe steps from the previous node's anchor keyframe (frontend::Coarsener::NodeOdometry,
+  // per options_.frontend.coarsening.information; the steps are the model's, as `edge`).
   OdometryRecord node;
   node.pose = anchor->node.pose;
   node.t_ns = t_ns;
   node.T_odom_body = T_odom_body;
   if (pose.value() > 0) {
-    const frontend::CoarseAnchor* previous = coarsener.Find(PoseId(pose.value() - 1));
-    CHORUS_CHECK(previous != nullptr && edge.has_value());
-    node.edge = frontend::MapMeasurement(*edge, *previous, *anchor);
+    CHORUS_CHECK(edge.has_value());
+    CHORUS_ASSIGN_OR_RETURN(Measurement coarse,
+                            coarsener.NodeOdometry(anchor->node.pose.value(),
+                                                   frontend::StepsFromModel(options_.odometry)));
+    node.edge = std::move(coarse);
   }
   nodes_.push_back(std::move(node));
   ++stats_.coarse_nodes;
@@ -256,7 +264,28 @@ void KeyframeNode::OnLoopClosure(const frontend::LoopClosure& lc, double mission
   if (lc.from_anchor.node == lc.to_anchor.node) {
     e.internal = true;  // the node is rigid: nothing to add
     ++stats_.loop_closures_internal;
+  } else if (lc.intra_robot) {
+    // Both keyframes are own: their offsets in their nodes carry their within-node chains.
+    const frontend::Coarsener& coarsener = frontend_->coarsener();
+    const frontend::StepSource steps = frontend::StepsFromModel(options_.odometry);
+    Result<frontend::ChainedPose> a = coarsener.ChainInNode(lc.measurement.from.pose, steps);
+    Result<frontend::ChainedPose> b = coarsener.ChainInNode(lc.measurement.to.pose, steps);
+    CHORUS_CHECK_MSG(a.ok() && b.ok(), "own keyframes of a loop closure not coarsened");
+    Result<Measurement> coarse = frontend::MapMeasurement(
+        lc.measurement, lc.from_anchor, a->covariance, lc.to_anchor, b->covariance);
+    if (coarse.ok()) {
+      e.coarse = *coarse;
+    } else {  // a numerically degenerate information: the exact-offset mapping, said in the log
+      stats_.last_error = "loop closure " + std::to_string(lc.id.verifier.value()) + ":" +
+                          std::to_string(lc.id.seq) + " mapped with exact offsets: " +
+                          coarse.status().message();
+      Log().warn("robot {}: {}", mission_.robot.value(), stats_.last_error);
+      e.coarse = frontend::MapMeasurement(lc.measurement, lc.from_anchor, lc.to_anchor);
+    }
+    pending_.emplace_back(lc.id, e.coarse);
   } else {
+    // Inter-robot: the peer's within-node chain is not known here (anchors carry no covariance
+    // on the wire), so both robots map it with exact offsets and hold the same measurement.
     e.coarse = frontend::MapMeasurement(lc.measurement, lc.from_anchor, lc.to_anchor);
     pending_.emplace_back(lc.id, e.coarse);
   }

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -90,6 +91,18 @@ struct Robot {
   std::unique_ptr<KeyframeNode> node;
 };
 
+// The nodes' options. For measurements only (bench/coarsening/run, docs/benchmarks/robot.md
+// "Coarse odometry information"): CHORUS_COARSE_INFORMATION=crossing_step runs the teams with
+// the previous coarse information model (frontend::CoarseInformation), side by side with chain.
+KeyframeNodeOptions TestOptions() {
+  KeyframeNodeOptions o;
+  if (const char* mode = std::getenv("CHORUS_COARSE_INFORMATION")) {
+    const bool known = frontend::ParseCoarseInformation(mode, &o.frontend.coarsening.information);
+    EXPECT_TRUE(known) << "CHORUS_COARSE_INFORMATION=" << mode;
+  }
+  return o;
+}
+
 struct Team {
   ManualClock clock{kNsPerSecond};
   std::unique_ptr<MemoryNetwork> net = std::make_unique<MemoryNetwork>(&clock);
@@ -97,7 +110,7 @@ struct Team {
   Roster roster;
   FaultProfile faults;
   ScenarioOptions scenario;
-  KeyframeNodeOptions options;
+  KeyframeNodeOptions options = TestOptions();
   std::vector<Robot> robots;
   double t0 = 0.0;
 
