@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <istream>
 #include <nlohmann/json.hpp>
@@ -175,6 +176,37 @@ Result<RobotLog> ReadRobotLog(const std::string& path, RobotId robot) {
   return ParseRobotLog(in, robot, path);
 }
 
+namespace {
+
+// One snapshot's "in_global_frame" and "tum" of object `j`.
+Status SnapshotBody(const json& j, const std::string& where, TrajectorySnapshot* s) {
+  if (!j.contains("in_global_frame") || !j["in_global_frame"].is_boolean())
+    return ParseError(where + ": \"in_global_frame\" missing or not a boolean");
+  s->in_global_frame = j["in_global_frame"].get<bool>();
+  if (!j.contains("tum") || !j["tum"].is_array())
+    return ParseError(where + ": \"tum\" missing or not an array");
+  for (const json& row : j["tum"]) {
+    if (!row.is_array() || row.size() != 8)
+      return ParseError(where + ": a \"tum\" row is not [t, tx, ty, tz, qx, qy, qz, qw]");
+    double v[8];
+    for (size_t k = 0; k < 8; ++k) {
+      if (!row[k].is_number() || !std::isfinite(row[k].get<double>()))
+        return ParseError(where + ": a \"tum\" row has a non-finite value");
+      v[k] = row[k].get<double>();
+    }
+    const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
+    if (std::abs(q.norm() - 1.0) > 1e-3)
+      return ParseError(where + ": a \"tum\" row's quaternion is not unit length");
+    StampedPose p;
+    p.t_ns = static_cast<int64_t>(std::llround(v[0] * 1e9));
+    p.T_world_body = Pose3(q.normalized(), Eigen::Vector3d(v[1], v[2], v[3]));
+    s->trajectory.push_back(p);
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
 Result<std::vector<TrajectorySnapshot>> ParseSnapshots(std::istream& in,
                                                        const std::string& source) {
   std::vector<TrajectorySnapshot> out;
@@ -188,28 +220,7 @@ Result<std::vector<TrajectorySnapshot>> ParseSnapshots(std::istream& in,
     if (j.is_discarded() || !j.is_object()) return ParseError(where + ": not a JSON object");
     TrajectorySnapshot s;
     CHORUS_RETURN_IF_ERROR(Number(j, "mission_t_s", where, &s.mission_t_s));
-    if (!j.contains("in_global_frame") || !j["in_global_frame"].is_boolean())
-      return ParseError(where + ": \"in_global_frame\" missing or not a boolean");
-    s.in_global_frame = j["in_global_frame"].get<bool>();
-    if (!j.contains("tum") || !j["tum"].is_array())
-      return ParseError(where + ": \"tum\" missing or not an array");
-    for (const json& row : j["tum"]) {
-      if (!row.is_array() || row.size() != 8)
-        return ParseError(where + ": a \"tum\" row is not [t, tx, ty, tz, qx, qy, qz, qw]");
-      double v[8];
-      for (size_t k = 0; k < 8; ++k) {
-        if (!row[k].is_number() || !std::isfinite(row[k].get<double>()))
-          return ParseError(where + ": a \"tum\" row has a non-finite value");
-        v[k] = row[k].get<double>();
-      }
-      const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
-      if (std::abs(q.norm() - 1.0) > 1e-3)
-        return ParseError(where + ": a \"tum\" row's quaternion is not unit length");
-      StampedPose p;
-      p.t_ns = static_cast<int64_t>(std::llround(v[0] * 1e9));
-      p.T_world_body = Pose3(q.normalized(), Eigen::Vector3d(v[1], v[2], v[3]));
-      s.trajectory.push_back(p);
-    }
+    CHORUS_RETURN_IF_ERROR(SnapshotBody(j, where, &s));
     out.push_back(std::move(s));
   }
   if (in.bad()) return IoError(source + ": read failed");
@@ -220,6 +231,44 @@ Result<std::vector<TrajectorySnapshot>> ReadSnapshots(const std::string& path) {
   std::ifstream in(path);
   if (!in) return std::vector<TrajectorySnapshot>{};
   return ParseSnapshots(in, path);
+}
+
+Result<std::map<RobotId, std::vector<TrajectorySnapshot>>> ParseTeamSnapshots(
+    std::istream& in, const std::string& source) {
+  std::map<RobotId, std::vector<TrajectorySnapshot>> out;
+  std::string line;
+  size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
+    const std::string where = Where(source, n);
+    json j = json::parse(line, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) return ParseError(where + ": not a JSON object");
+    double t = 0;
+    CHORUS_RETURN_IF_ERROR(Number(j, "mission_t_s", where, &t));
+    if (!j.contains("robots") || !j["robots"].is_object())
+      return ParseError(where + ": \"robots\" missing or not an object");
+    for (const auto& [key, body] : j["robots"].items()) {
+      char* end = nullptr;
+      const unsigned long id = std::strtoul(key.c_str(), &end, 10);
+      if (key.empty() || *end || id > kMaxRobotId)
+        return ParseError(where + ": robot key '" + key + "' is not a robot id");
+      if (!body.is_object()) return ParseError(where + ": robot " + key + " is not an object");
+      TrajectorySnapshot s;
+      s.mission_t_s = t;
+      CHORUS_RETURN_IF_ERROR(SnapshotBody(body, where + " (robot " + key + ")", &s));
+      out[RobotId(static_cast<uint32_t>(id))].push_back(std::move(s));
+    }
+  }
+  if (in.bad()) return IoError(source + ": read failed");
+  return out;
+}
+
+Result<std::map<RobotId, std::vector<TrajectorySnapshot>>> ReadTeamSnapshots(
+    const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return std::map<RobotId, std::vector<TrajectorySnapshot>>{};
+  return ParseTeamSnapshots(in, path);
 }
 
 std::vector<AteTimePoint> SnapshotAteOverTime(

@@ -107,6 +107,7 @@ Status SystemFromJson(const json& j, const std::string& where, SystemRow* r) {
     return ParseError(where + ": missing \"system\"");
   r->system = j["system"].get<std::string>();
   if (j.contains("label") && j["label"].is_string()) r->label = j["label"].get<std::string>();
+  if (j.contains("source") && j["source"].is_string()) r->source = j["source"].get<std::string>();
   CHORUS_RETURN_IF_ERROR(ReadCount(j, "bow_matches", where, &r->bow_matches));
   CHORUS_RETURN_IF_ERROR(ReadCount(j, "loops", where, &r->loops));
   CHORUS_RETURN_IF_ERROR(ReadNum(j, "inlier_fraction", where, &r->inlier_fraction));
@@ -128,6 +129,7 @@ Status SystemFromJson(const json& j, const std::string& where, SystemRow* r) {
 
 json ToJson(const SystemRow& r) {
   return {{"system", r.system},
+          {"source", r.source},
           {"label", r.label},
           {"bow_matches", r.bow_matches},
           {"loops", r.loops},
@@ -241,10 +243,16 @@ std::string FormatTableIMarkdown(const std::vector<const SystemRow*>& rows) {
      << "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n";
   for (const SystemRow* r : rows) {
     const bool dist = r->system == "dist";
-    os << "| " << (dist ? "Dist" : "Cent") << " | " << r->bow_matches << " | " << r->loops << " | "
+    const std::string name = dist                          ? "Dist"
+                             : r->source == "base_station" ? "Cent (base station)"
+                             : r->source == "union_graph"  ? "Cent (union graph)"
+                                                           : "Cent";
+    // The base station's iterations are LM iterations per solve (its label says so).
+    const bool iters = dist || r->source == "base_station";
+    os << "| " << name << " | " << r->bow_matches << " | " << r->loops << " | "
        << Cell(100.0 * r->inlier_fraction, 1) << " | " << r->poses << " | "
-       << (dist ? std::to_string(r->optimization.iterations_max) : "-") << " | "
-       << (dist ? FormatFixed(r->optimization.iterations_median, 1) : "-") << " | "
+       << (iters ? std::to_string(r->optimization.iterations_max) : "-") << " | "
+       << (iters ? FormatFixed(r->optimization.iterations_median, 1) : "-") << " | "
        << FormatFixed(r->optimization.time_max_s, 3) << " | "
        << FormatFixed(r->optimization.time_avg_s, 3) << " | " << Cell(r->ate_m, 3) << " | "
        << r->robots_in_global_frame << "/" << r->robots << " | " << r->backlog_at_end << " |\n";

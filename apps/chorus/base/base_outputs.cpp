@@ -162,6 +162,11 @@ Status WriteBaseResults(const robot::BaseStation& base, const std::string& dir) 
   G2oWriteOptions wo;
   wo.key_format = KeyFormat::kSymbol;
   CHORUS_RETURN_IF_ERROR(WriteG2o(base.Graph(), (fs::path(dir) / "graph.g2o").string(), wo));
+  // Keyframe level: every received keyframe at the current estimate (vertex (robot, index))
+  // and every verified loop closure between keyframes (as the robots' graph_keyframes.g2o, so
+  // that the runner classifies them against the ground-truth keyframes the same way).
+  PoseGraph keyframe_graph;
+  keyframe_graph.key_format = KeyFormat::kSymbol;
   for (RobotId r : base.team()) {
     const Trajectory coarse = base.CoarseTrajectory(r);
     if (coarse.empty()) continue;
@@ -170,8 +175,18 @@ Status WriteBaseResults(const robot::BaseStation& base, const std::string& dir) 
     CHORUS_RETURN_IF_ERROR(WriteTum(keyframes, (fs::path(dir) / ("robot" + k + ".tum")).string()));
     CHORUS_RETURN_IF_ERROR(
         WriteTum(coarse, (fs::path(dir) / ("robot" + k + "_coarse.tum")).string()));
+    for (size_t i = 0; i < keyframes.size(); ++i)
+      keyframe_graph.poses[GlobalPoseId(r, PoseId(i))] =
+          PoseNode{keyframes[i].T_world_body, keyframes[i].t_ns};
   }
-  return Status::Ok();
+  for (const auto& [id, lc] : base.loop_closures()) {
+    Measurement m = lc.measurement;
+    if (!keyframe_graph.HasPose(m.from) || !keyframe_graph.HasPose(m.to)) continue;
+    m.known_inlier = false;  // a loop closure, never odometry
+    keyframe_graph.measurements.push_back(m);
+  }
+  if (!keyframe_graph.poses.empty()) keyframe_graph.fixed.insert(keyframe_graph.poses.begin()->first);
+  return WriteG2o(keyframe_graph, (fs::path(dir) / "graph_keyframes.g2o").string(), wo);
 }
 
 }  // namespace chorus::app

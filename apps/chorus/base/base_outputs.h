@@ -34,7 +34,9 @@ class BaseSnapshotWriter {
   std::ofstream out_;
 };
 
-// graph.g2o (Symbol keys), robot<K>.tum (keyframe level) and robot<K>_coarse.tum in `dir`.
+// graph.g2o (Symbol keys), robot<K>.tum (keyframe level), robot<K>_coarse.tum and
+// graph_keyframes.g2o (every received keyframe at the estimate + the verified loop closures
+// between keyframes, no odometry edges) in `dir`.
 Status WriteBaseResults(const robot::BaseStation& base, const std::string& dir);
 
 }  // namespace chorus::app

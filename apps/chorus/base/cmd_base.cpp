@@ -5,7 +5,8 @@
 // `chorus robot`): central place recognition, verification, coarsening and GNC + LM solves
 // with the team's parameters. Stops once every robot's stream is complete and the base is idle,
 // plus settle_s, or on SIGTERM / SIGINT, and writes OUT/graph.g2o, OUT/robot<K>.tum,
-// OUT/robot<K>_coarse.tum, OUT/trajectory_snapshots.jsonl, OUT/log.jsonl and OUT/summary.json.
+// OUT/robot<K>_coarse.tum, OUT/graph_keyframes.g2o (keyframe-level loop closures),
+// OUT/trajectory_snapshots.jsonl, OUT/log.jsonl and OUT/summary.json.
 //
 //   chorus base --print-config > base.yaml
 //   chorus base --config base.yaml --json base.json

@@ -41,6 +41,7 @@ struct Section {
 struct Derived {
   std::string verification_mode = "mono+stereo";
   double max_rotation_deg = 0.0;  // coarsening: 0 = no limit
+  int base_station = -1;          // keyframe.base_station: -1 = none
 };
 
 std::vector<Section> Sections(RobotConfig* c, Derived* d) {
@@ -66,7 +67,10 @@ std::vector<Section> Sections(RobotConfig* c, Derived* d) {
         {"max_wall_s", &c->max_wall_s, "give up (exit 1) after this many wall-clock seconds"},
         {"snapshot_period_s", &c->snapshot_period_s,
          "mission seconds between lines of trajectory_snapshots.jsonl (> 0)"},
-        {"log_level", &c->log_level, "trace | debug | info | warn | error"}}},
+        {"log_level", &c->log_level, "trace | debug | info | warn | error"},
+        {"base_station", &d->base_station,
+         "keyframe missions: roster id of the base station process (chorus base) that receives "
+         "every keyframe on base/keyframe; -1: none (no centralized baseline)"}}},
       {"node",
        {{"resend_period_s", &n.resend_period_s, "pose-graph missions: resend unacked loop closures"},
         {"checkpoint_period_s", &n.checkpoint_period_s, "back-end estimate into the store"},
@@ -228,6 +232,7 @@ Status LoadRobotConfig(const std::string& path, RobotConfig* c) {
   }
   Derived d;
   d.verification_mode = vision::ToString(c->keyframe.frontend.verification.mode);
+  d.base_station = c->keyframe.base_station ? static_cast<int>(c->keyframe.base_station->value()) : -1;
   const std::vector<Section> sections = Sections(c, &d);
   std::vector<std::string> errors;
   // Unknown keys and non-map sections first: a typo must not pass as a default.
@@ -280,6 +285,16 @@ Status LoadRobotConfig(const std::string& path, RobotConfig* c) {
   c->keyframe.frontend.coarsening.max_rotation_rad = d.max_rotation_deg > 0
                                                 ? d.max_rotation_deg * std::numbers::pi / 180.0
                                                 : std::numeric_limits<double>::infinity();
+  if (d.base_station < -1 || d.base_station > static_cast<int>(kMaxRobotId))
+    errors.push_back("base_station: must be -1 (none) or a robot id in 0.." +
+                     std::to_string(kMaxRobotId) + ", got " + std::to_string(d.base_station));
+  else if (d.base_station >= 0 && static_cast<uint32_t>(d.base_station) == c->robot_id)
+    errors.push_back("base_station: " + std::to_string(d.base_station) +
+                     " is this robot's own id (robot_id)");
+  if (d.base_station >= 0)
+    c->keyframe.base_station = RobotId(static_cast<uint32_t>(d.base_station));
+  else
+    c->keyframe.base_station.reset();
   if (!(c->replay_speed > 0)) errors.push_back("replay_speed: must be > 0");
   if (!(c->start_unix_s >= 0)) errors.push_back("start_unix_s: must be >= 0");
   if (!(c->max_wall_s > 0)) errors.push_back("max_wall_s: must be > 0");
@@ -320,6 +335,7 @@ std::string RobotConfigToYaml(const RobotConfig& config) {
   d.max_rotation_deg = std::isfinite(c.keyframe.frontend.coarsening.max_rotation_rad)
                            ? c.keyframe.frontend.coarsening.max_rotation_rad * 180.0 / std::numbers::pi
                            : 0.0;
+  d.base_station = c.keyframe.base_station ? static_cast<int>(c.keyframe.base_station->value()) : -1;
   std::ostringstream os;
   os.precision(10);
   os << std::boolalpha

@@ -14,6 +14,8 @@
 //                                  # 0: the first launch's time (kept in output_dir/mission_start)
 //   max_wall_s: 600                # give up (exit 1) after this long
 //   snapshot_period_s: 5           # mission seconds between trajectory snapshots
+//   base_station: -1               # keyframe missions: roster id of the `chorus base` process
+//                                  # that receives every keyframe; -1: none
 //   node: {resend_period_s: 2, checkpoint_period_s: 5, state_period_s: 0.5, settle_s: 3}
 //   store: {sync_odometry: false, sync_loop_closures: true, ...}
 //   backend: {...}                 # distributed back-end options (as `chorus dpgo --config`)

@@ -5,6 +5,8 @@
 // (see run/evaluate.h). `chorus report DIR` renders an existing run's report again.
 //
 //   chorus run --preset tunnels --robots 3 --path-length 150 --speed 20 -o out/run --json run.json
+//   chorus run --preset hybrid --robots 4 --keyframes --base --scenario distance -o out/kf
+//     (keyframe mission; Cent = the `chorus base` process's result, in DIR/base/)
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -26,7 +28,9 @@ namespace fs = std::filesystem;
 struct RunArgs {
   std::string experiment, preset, scenario, out, json, plot_script;
   int robots = -1;
-  double speed = -1, path_length_m = -2, settle_s = -1, max_wall_s = -1;
+  double speed = -1, path_length_m = -2, settle_s = -1, max_wall_s = -1, duration_s = -2;
+  double keyframe_spacing_m = -1;
+  bool base = false;
   int64_t seed = -1;
   std::vector<std::string> kills, restarts;
   bool keyframes = false;
@@ -47,6 +51,9 @@ int RunExperiment(const RunArgs& a) {
   if (a.settle_s >= 0) o.settle_s = a.settle_s;
   if (a.max_wall_s > 0) o.max_wall_s = a.max_wall_s;
   if (a.keyframes) o.keyframes = true;
+  if (a.base) o.base = true;
+  if (a.duration_s >= -1) o.duration_s = a.duration_s;
+  if (a.keyframe_spacing_m > 0) o.keyframe_spacing_m = a.keyframe_spacing_m;
   if (a.eps_g > 0) o.backend.gradient_tolerance = a.eps_g;
   if (a.eps_rel > 0) o.backend.relative_change_tolerance_m = a.eps_rel;
   for (const auto& [texts, list] : {std::pair{&a.kills, &o.kills}, std::pair{&a.restarts, &o.restarts}})
@@ -89,6 +96,7 @@ int RunExperiment(const RunArgs& a) {
     if (copy_ec) return Fail(cmd, "cannot write " + a.json + ": " + copy_ec.message());
   }
   if (!outcome.failure.empty()) return Fail(cmd, outcome.failure);
+  if (!outcome.base.failure.empty()) return Fail(cmd, outcome.base.failure);
   return 0;
 }
 
@@ -105,7 +113,13 @@ std::function<int()> SetupRun(CLI::App& sub) {
   sub.add_option("--max-wall", a->max_wall_s, "hard wall-clock limit, s (default 1800)");
   sub.add_option("--kill", a->kills, "ROBOT@SECONDS: SIGKILL that robot at that mission time");
   sub.add_option("--restart", a->restarts, "ROBOT@SECONDS: start a killed robot again");
+  sub.add_option("--duration", a->duration_s, "mission duration limit, s (default: none)");
   sub.add_flag("--keyframes", a->keyframes, "keyframe-level mission (front-end + coarsening)");
+  sub.add_option("--keyframe-spacing", a->keyframe_spacing_m,
+                 "keyframes: one every this many metres (default: chorus simulate's 0.2)");
+  sub.add_flag("--base", a->base,
+               "keyframes: also run the base station (chorus base) as Cent (always on for "
+               "--scenario base with --keyframes)");
   sub.add_option("--eps-g", a->eps_g, "back-end gradient-norm tolerance eps_g (default 0.1)");
   sub.add_option("--eps-rel", a->eps_rel, "back-end relative-change threshold eps_rel, m (0.2)");
   sub.add_option("-o,--output", a->out, "run folder (must be new or empty)");

@@ -32,6 +32,7 @@ struct SweepArgs {
   int robots = -1;
   double speed = -1, path_length_m = -2, settle_s = -1;
   bool keyframes = false;
+  bool base = false;
   std::vector<std::string> scenarios{"full"};
   std::vector<int64_t> seeds{1};
   std::vector<double> eps_g, eps_rel, d;
@@ -72,6 +73,7 @@ Status WriteRunExperiment(const SweepArgs& a, const std::string& scenario, int64
   if (a.path_length_m >= -1) root["path_length_m"] = a.path_length_m;
   if (a.settle_s >= 0) root["settle_s"] = a.settle_s;
   if (a.keyframes) root["keyframes"] = true;
+  if (a.base) root["base"] = true;
   root["scenario"] = scenario;
   root["seed"] = seed;
   if (v.param == "eps_g") root["backend"]["gradient_tolerance"] = v.value;
@@ -177,6 +179,7 @@ std::function<int()> Setup(CLI::App& sub) {
   sub.add_option("--path-length", a->path_length_m, "path length per robot, m");
   sub.add_option("--settle", a->settle_s, "mission seconds after the mission end");
   sub.add_flag("--keyframes", a->keyframes, "keyframe-level missions");
+  sub.add_flag("--base", a->base, "keyframe missions: Cent = the base station process");
   sub.add_option("--scenarios", a->scenarios, "full,random,distance,base")->delimiter(',');
   sub.add_option("--seeds", a->seeds, "seeds, e.g. 1,2,3")->delimiter(',');
   sub.add_option("--eps-g", a->eps_g, "eps_g values, e.g. 0.01,0.1,1")->delimiter(',');

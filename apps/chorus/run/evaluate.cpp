@@ -164,6 +164,8 @@ Result<eval::RunReport> EvaluateRun(const ExperimentOptions& o, const TeamLayout
                 {"speed", eval::FormatFixed(o.speed, 1) + "x"},
                 {"seed", std::to_string(o.seed)},
                 {"mission", o.keyframes ? "keyframe level" : "pose-graph level"},
+                {"cent", L.base ? "base station process (chorus base)"
+                                : "centralized solve of the union graph"},
                 {"eps_g", eval::FormatFixed(o.backend.gradient_tolerance, 3)},
                 {"eps_rel", eval::FormatFixed(o.backend.relative_change_tolerance_m, 3) + " m"}};
   r.mission_end_s = L.mission_end_s;
@@ -315,83 +317,108 @@ Result<eval::RunReport> EvaluateRun(const ExperimentOptions& o, const TeamLayout
   r.loops_t_s = eval::LoopClosureTimes(logs);
   eval::ComputeLinkTable(samples, &r.links, &r.bandwidth, o.speed);
   eval::ApplySummaryLinks(summary_links, &r.links);
+  if (L.base) {  // Table II is the team's links (Dist); the base's are in its summary
+    const RobotId b(L.base_id);
+    const size_t before = r.links.size();
+    std::erase_if(r.links, [&](const eval::LinkRow& l) { return l.from == b || l.to == b; });
+    std::erase_if(r.bandwidth, [&](const eval::LinkSeries& l) { return l.from == b || l.to == b; });
+    r.notes.push_back("Table II: the " + std::to_string(before - r.links.size()) +
+                      " directed links between robots and the base station are left out (the "
+                      "base's receive figures are in summary.json base.summary.links)");
+  }
   r.link_average = eval::AverageLinks(r.links);
 
-  // ---- Cent ----
-  const SolverOptions so = distributed::CentralizedEquivalent(o.backend);
-  r.cent.system = "cent";
-  r.cent.robots = n;
-  r.cent.bow_matches = r.dist.bow_matches;
-  r.cent.loops = r.dist.loops;
-  r.cent.inlier_fraction = r.dist.inlier_fraction;
-  r.cent.poses = r.dist.poses;
-  r.cent.backlog_at_end = 0;
-  std::map<GlobalPoseId, int64_t> coarse_times;  // keyframe missions: coarse node timestamps
-  if (L.keyframes)
-    for (int k = 0; k < n; ++k)
-      if (files[k].coarse)
-        for (size_t i = 0; i < files[k].coarse->size(); ++i)
-          coarse_times[GlobalPoseId(k, i)] = (*files[k].coarse)[i].t_ns;
-  std::vector<eval::OptimizationRecord> solves;
-  // Over time: the mission graph as far as it was known (pose-graph missions).
-  if (!L.keyframes && !mission.poses.empty() && o.cent_solves > 1) {
-    auto det = ReadDetectionTimes(P(L.mission_dir, "loop_closures.csv"), mission);
-    if (!det.ok()) return det.status();
-    std::map<GlobalPoseId, int64_t> pose_t;
-    for (const auto& [robot, samples_r] : gt->robots)
-      for (const eval::TrajectorySample& s : samples_r) pose_t[GlobalPoseId(robot, s.id)] = s.t_ns;
-    for (int i = 1; i < o.cent_solves; ++i) {
-      const double t = L.mission_end_s * i / (o.cent_solves - 1);
-      const PoseGraph prefix = MissionPrefix(mission, pose_t, *det, t);
-      if (prefix.poses.size() < 3) continue;
-      auto c = SolveCentral(prefix, so);
-      if (!c.ok()) {
-        r.notes.push_back("cent solve at t=" + eval::FormatFixed(t, 0) + " s: " + c.status().ToString());
-        continue;
-      }
-      solves.push_back({t, c->result.summary.lm_iterations, c->time_s});
-      auto ate = CentralAte(*c, *gt, nullptr);
-      if (ate.ok() && ate->num_pairs >= 3)
-        r.cent_ate.push_back({t, ate->team.rmse, c->aligned.size(), static_cast<size_t>(n), ate->num_pairs});
-      progress << "run: cent at t=" << eval::FormatFixed(t, 0) << " s: " << prefix.poses.size()
-               << " poses, " << c->aligned.size() << " robots aligned, " << eval::FormatFixed(c->time_s, 2)
-               << " s" << std::endl;
-    }
-  }
-  // Final: the union of the robots' final graphs.
-  auto c = SolveCentral(merged, so);
-  if (c.ok()) {
-    solves.push_back({outcome.stopped_at_s, c->result.summary.lm_iterations, c->time_s});
-    G2oWriteOptions cw;
-    cw.key_format = KeyFormat::kSymbol;
-    CHORUS_RETURN_IF_ERROR(WriteG2o(c->result.graph, P(L.dir, "graph_cent.g2o"), cw));
-    for (RobotId rid : c->result.graph.Robots())
-      CHORUS_RETURN_IF_ERROR(WriteTum(TrajectoryOf(c->result.graph, rid),
-                                      P(L.dir, "trajectories", "cent", "robot" + std::to_string(rid.value()) + ".tum")));
-    r.cent.robots_in_global_frame = c->aligned.size();
-    auto ate = CentralAte(*c, *gt, L.keyframes ? &coarse_times : nullptr);
-    if (ate.ok()) {
-      r.cent.ate_m = ate->team.rmse;
-      r.cent_ate.push_back({std::max(outcome.stopped_at_s, L.mission_end_s), ate->team.rmse,
-                            c->aligned.size(), static_cast<size_t>(n), ate->num_pairs});
-    } else {
-      r.notes.push_back("cent ATE: " + ate.status().ToString());
-    }
-    progress << "run: cent final: " << c->result.summary.BriefReport() << std::endl;
+  // ---- Cent: the base station's result, or the union-graph solve ----
+  json base_json = nullptr;
+  if (L.base) {
+    CHORUS_RETURN_IF_ERROR(EvaluateBase(L.base_output_dir, n, L.base_id, *gt,
+                                        std::max(outcome.stopped_at_s, L.mission_end_s), L.dir,
+                                        &r, &base_json));
+    progress << "run: cent = base station: " << r.cent.loops << " loops, " << r.cent.poses
+             << " poses, ATE " << eval::FormatFixed(r.cent.ate_m, 3) << " m" << std::endl;
   } else {
-    r.notes.push_back("cent final solve: " + c.status().ToString());
+    const SolverOptions so = distributed::CentralizedEquivalent(o.backend);
+    r.cent.system = "cent";
+    r.cent.robots = n;
+    r.cent.bow_matches = r.dist.bow_matches;
+    r.cent.loops = r.dist.loops;
+    r.cent.inlier_fraction = r.dist.inlier_fraction;
+    r.cent.poses = r.dist.poses;
+    r.cent.backlog_at_end = 0;
+    std::map<GlobalPoseId, int64_t> coarse_times;  // keyframe missions: coarse node timestamps
+    if (L.keyframes)
+      for (int k = 0; k < n; ++k)
+        if (files[k].coarse)
+          for (size_t i = 0; i < files[k].coarse->size(); ++i)
+            coarse_times[GlobalPoseId(k, i)] = (*files[k].coarse)[i].t_ns;
+    std::vector<eval::OptimizationRecord> solves;
+    // Over time: the mission graph as far as it was known (pose-graph missions).
+    if (!L.keyframes && !mission.poses.empty() && o.cent_solves > 1) {
+      auto det = ReadDetectionTimes(P(L.mission_dir, "loop_closures.csv"), mission);
+      if (!det.ok()) return det.status();
+      std::map<GlobalPoseId, int64_t> pose_t;
+      for (const auto& [robot, samples_r] : gt->robots)
+        for (const eval::TrajectorySample& s : samples_r) pose_t[GlobalPoseId(robot, s.id)] = s.t_ns;
+      for (int i = 1; i < o.cent_solves; ++i) {
+        const double t = L.mission_end_s * i / (o.cent_solves - 1);
+        const PoseGraph prefix = MissionPrefix(mission, pose_t, *det, t);
+        if (prefix.poses.size() < 3) continue;
+        auto c = SolveCentral(prefix, so);
+        if (!c.ok()) {
+          r.notes.push_back("cent solve at t=" + eval::FormatFixed(t, 0) + " s: " + c.status().ToString());
+          continue;
+        }
+        solves.push_back({t, c->result.summary.lm_iterations, c->time_s});
+        auto ate = CentralAte(*c, *gt, nullptr);
+        if (ate.ok() && ate->num_pairs >= 3)
+          r.cent_ate.push_back({t, ate->team.rmse, c->aligned.size(), static_cast<size_t>(n), ate->num_pairs});
+        progress << "run: cent at t=" << eval::FormatFixed(t, 0) << " s: " << prefix.poses.size()
+                 << " poses, " << c->aligned.size() << " robots aligned, " << eval::FormatFixed(c->time_s, 2)
+                 << " s" << std::endl;
+      }
+    }
+    // Final: the union of the robots' final graphs.
+    auto c = SolveCentral(merged, so);
+    if (c.ok()) {
+      solves.push_back({outcome.stopped_at_s, c->result.summary.lm_iterations, c->time_s});
+      G2oWriteOptions cw;
+      cw.key_format = KeyFormat::kSymbol;
+      CHORUS_RETURN_IF_ERROR(WriteG2o(c->result.graph, P(L.dir, "graph_cent.g2o"), cw));
+      for (RobotId rid : c->result.graph.Robots())
+        CHORUS_RETURN_IF_ERROR(WriteTum(TrajectoryOf(c->result.graph, rid),
+                                        P(L.dir, "trajectories", "cent", "robot" + std::to_string(rid.value()) + ".tum")));
+      r.cent.robots_in_global_frame = c->aligned.size();
+      auto ate = CentralAte(*c, *gt, L.keyframes ? &coarse_times : nullptr);
+      if (ate.ok()) {
+        r.cent.ate_m = ate->team.rmse;
+        r.cent_ate.push_back({std::max(outcome.stopped_at_s, L.mission_end_s), ate->team.rmse,
+                              c->aligned.size(), static_cast<size_t>(n), ate->num_pairs});
+      } else {
+        r.notes.push_back("cent ATE: " + ate.status().ToString());
+      }
+      progress << "run: cent final: " << c->result.summary.BriefReport() << std::endl;
+    } else {
+      r.notes.push_back("cent final solve: " + c.status().ToString());
+    }
+    r.cent.optimization = eval::SummarizeOptimizations(solves);
+    r.cent.label = "centralized solver (robust frame init + GNC + LM, the back-end's GNC and "
+                   "frame-init settings) on the union of the robots' final graphs; over time on "
+                   "the mission graph known at each time (no base-station process, communication "
+                   "not simulated); iterations are LM iterations";
+    r.cent.source = "union_graph";
   }
-  r.cent.optimization = eval::SummarizeOptimizations(solves);
-  r.cent.label = "centralized solver (robust frame init + GNC + LM, the back-end's GNC and "
-                 "frame-init settings) on the union of the robots' final graphs; over time on "
-                 "the mission graph known at each time (no base-station process, communication "
-                 "not simulated); iterations are LM iterations";
   if (r.dist.optimization.count == 0) r.notes.push_back("no distributed round was logged");
   r.notes.push_back("opt time (dist) = wall duration of each round a robot led (iterations and "
                     "communication included); opt time (cent) = wall time of each solve");
 
   json j = eval::ToJson(r);
   j["robots"] = robots_json;
+  if (L.base)
+    j["base"] = {{"id", L.base_id},
+                 {"last_exit", outcome.base.last_exit.ToString()},
+                 {"stopped_by_run", outcome.base.stopped_by_run},
+                 {"failure", outcome.base.failure},
+                 {"summary", base_json}};
   j["wall_s"] = outcome.wall_s;
   if (!outcome.failure.empty()) j["failure"] = outcome.failure;
   std::ofstream out(P(L.dir, "summary.json"));

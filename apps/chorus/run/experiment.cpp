@@ -46,6 +46,12 @@ bool ExperimentOptions::IsValid(std::string* why) const {
   if (!(max_wall_s > 0)) return fail("max_wall_s: must be > 0");
   if (!(path_length_m == -1.0 || path_length_m >= 0)) return fail("path_length_m: -1 or >= 0");
   if (!(duration_s == -1.0 || duration_s >= 0)) return fail("duration_s: -1 or >= 0");
+  if (!(keyframe_spacing_m == -1.0 || keyframe_spacing_m > 0))
+    return fail("keyframe_spacing_m: -1 (simulate's default) or > 0");
+  if (keyframe_spacing_m > 0 && !keyframes) return fail("keyframe_spacing_m: needs keyframes: true");
+  if (base && !keyframes)
+    return fail("base: the base station (chorus base) runs keyframe missions only: set "
+                "keyframes: true (--keyframes)");
   if (cent_solves < 1) return fail("cent_solves: must be >= 1");
   for (const auto* list : {&kills, &restarts})
     for (const ProcessEvent& e : *list)
@@ -97,6 +103,7 @@ Status LoadExperiment(const std::string& path, ExperimentOptions* o) {
   if (!root.IsMap()) return ParseError(path + ": expected a mapping");
   static const std::set<std::string> known = {
       "preset",  "robots",   "seed",     "path_length_m", "duration_s",        "keyframes",
+      "keyframe_spacing_m", "base",
       "scenario", "range_m", "random_count", "random_duration_s", "speed",     "settle_s",
       "min_settle_wall_s", "max_wall_s", "kills", "restarts", "cent_solves", "backend", "robot"};
   std::vector<std::string> errors;
@@ -110,6 +117,8 @@ Status LoadExperiment(const std::string& path, ExperimentOptions* o) {
   Read(root, "path_length_m", &o->path_length_m, &errors);
   Read(root, "duration_s", &o->duration_s, &errors);
   Read(root, "keyframes", &o->keyframes, &errors);
+  Read(root, "keyframe_spacing_m", &o->keyframe_spacing_m, &errors);
+  Read(root, "base", &o->base, &errors);
   Read(root, "scenario", &o->scenario, &errors);
   Read(root, "range_m", &o->range_m, &errors);
   Read(root, "random_count", &o->random_count, &errors);
@@ -144,7 +153,7 @@ Status LoadExperiment(const std::string& path, ExperimentOptions* o) {
         const std::string k = kv.first.as<std::string>();
         // These are written by chorus run itself.
         for (const char* own : {"robot_id", "roster", "mission_dir", "output_dir", "replay_speed",
-                                "start_unix_s", "backend"})
+                                "start_unix_s", "backend", "base_station"})
           if (k == own) errors.push_back("robot." + k + ": set by chorus run");
       }
       o->robot_yaml = ToYamlText(r);
@@ -164,7 +173,9 @@ std::string ExperimentToYaml(const ExperimentOptions& o) {
   std::ostringstream os;
   os << "preset: " << o.preset << "\nrobots: " << o.robots << "\nseed: " << o.seed
      << "\npath_length_m: " << o.path_length_m << "\nduration_s: " << o.duration_s
-     << "\nkeyframes: " << (o.keyframes ? "true" : "false") << "\nscenario: " << o.scenario
+     << "\nkeyframes: " << (o.keyframes ? "true" : "false")
+     << "\nkeyframe_spacing_m: " << o.keyframe_spacing_m
+     << "\nbase: " << (o.base ? "true" : "false") << "\nscenario: " << o.scenario
      << "\nrange_m: " << o.range_m << "\nrandom_count: " << o.random_count
      << "\nrandom_duration_s: " << o.random_duration_s << "\nspeed: " << o.speed
      << "\nsettle_s: " << o.settle_s << "\nmin_settle_wall_s: " << o.min_settle_wall_s

@@ -10,6 +10,9 @@
 //   path_length_m: -1          # per robot; -1: the preset's
 //   duration_s: -1             # mission duration limit; -1: none
 //   keyframes: false           # keyframe-level mission (chorus simulate --keyframes)
+//   keyframe_spacing_m: -1     # keyframes: one every this many metres; -1: simulate's (0.2)
+//   base: false                # keyframes: also run the base station (`chorus base`) as Cent;
+//                              # always on for scenario base with keyframes
 //   scenario: full             # full | random | distance | base
 //   range_m: 75                # distance / base: communication radius
 //   random_count: 3            # random: disconnections per robot ...
@@ -48,6 +51,9 @@ struct ExperimentOptions {
   double path_length_m = -1.0;  // -1: the preset's
   double duration_s = -1.0;     // -1: no limit
   bool keyframes = false;
+  double keyframe_spacing_m = -1.0;  // -1: chorus simulate's default
+  // Run a `chorus base` process (keyframe missions only); see RunsBase().
+  bool base = false;
   // Communication scenario (the paper's Section V-A).
   std::string scenario = "full";
   double range_m = 75.0;
@@ -70,6 +76,8 @@ struct ExperimentOptions {
   std::string robot_yaml;
 
   bool IsValid(std::string* why) const;
+  // Whether the run starts a base station: keyframe missions with `base` or scenario base.
+  bool RunsBase() const { return keyframes && (base || scenario == "base"); }
 };
 
 // Starts from `options` (e.g. a preset's), then applies the file.

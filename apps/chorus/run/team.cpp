@@ -44,15 +44,19 @@ Result<double> MissionEnd(const std::string& mission_dir, int robots, bool keyfr
 
 // The scenario block of every robot config (G2's contract: mission-time units, same seeds for
 // every process so that all agree on the links).
-std::string CommsYaml(const ExperimentOptions& o, double random_duration_s) {
+std::string CommsYaml(const ExperimentOptions& o, double random_duration_s, const TeamLayout& L) {
   if (o.scenario == "full") return "";
   std::ostringstream os;
   os << "comms:\n  scenario: " << o.scenario << "\n  scenario_seed: " << o.seed << "\n";
   if (o.scenario == "random")
     os << "  random_count: " << o.random_count << "\n  random_duration_s: " << random_duration_s
        << "\n  mission_duration_s: 0\n";
-  else
+  else if (o.scenario != "full")
     os << "  range_m: " << o.range_m << "\n";
+  // The base station (its roster entry says base_station: true, which every transport adds
+  // to its scenario's base stations) is placed at the origin (Base) and, without
+  // apply_to_base, always reachable in Random and Distance. The Base scenario names it here too.
+  if (L.base && o.scenario == "base") os << "  base_stations: [" << L.base_id << "]\n";
   return os.str();
 }
 
@@ -86,6 +90,8 @@ Status PrepareTeam(const ExperimentOptions& o, const std::string& self, const st
   if (o.path_length_m >= 0) sim.insert(sim.end(), {"--path-length", std::to_string(o.path_length_m)});
   if (o.duration_s >= 0) sim.insert(sim.end(), {"--duration", std::to_string(o.duration_s)});
   if (o.keyframes) sim.push_back("--keyframes");
+  if (o.keyframe_spacing_m > 0)
+    sim.insert(sim.end(), {"--keyframe-spacing", std::to_string(o.keyframe_spacing_m)});
   CHORUS_RETURN_IF_ERROR(RunToEnd(sim, (fs::path(L->setup_dir) / "simulate.txt").string()));
   {
     std::ifstream in(fs::path(L->setup_dir) / "simulate.json");
@@ -114,16 +120,29 @@ Status PrepareTeam(const ExperimentOptions& o, const std::string& self, const st
     L->notes.push_back(note.str());
   }
 
+  // The base station: the first id after the team's.
+  L->base = o.RunsBase();
+  if (L->base) {
+    L->base_id = static_cast<uint32_t>(L->robots);
+    L->base_config = (fs::path(L->setup_dir) / "base.yaml").string();
+    L->base_output_dir = (fs::path(dir) / "base").string();
+    L->base_stdout_log = (fs::path(dir) / "base.txt").string();
+    if (!o.base)
+      L->notes.push_back("scenario base with keyframes: the base station process runs (Cent)");
+  }
   // Roster and key.
   const std::string key = (fs::path(L->setup_dir) / "team.key").string();
   CHORUS_RETURN_IF_ERROR(comms::WriteNewTeamKey(key));
-  auto ports = FreeUdpPorts(L->robots);
+  auto ports = FreeUdpPorts(L->robots + (L->base ? 1 : 0));
   if (!ports.ok()) return ports.status();
   {
     std::ofstream r(fs::path(L->setup_dir) / "roster.yaml");
     r << "team_key_file: team.key\nrobots:\n";
     for (int k = 0; k < L->robots; ++k)
       r << "  - {id: " << k << ", address: 127.0.0.1, port: " << (*ports)[k] << "}\n";
+    if (L->base)
+      r << "  - {id: " << L->base_id << ", address: 127.0.0.1, port: " << ports->back()
+        << ", base_station: true}\n";
     if (!r) return IoError("cannot write " + L->setup_dir + "/roster.yaml");
   }
   // One config per robot; start_unix_s is set at launch (RunTeam).
@@ -137,10 +156,21 @@ Status PrepareTeam(const ExperimentOptions& o, const std::string& self, const st
     c << "# written by chorus run\nrobot_id: " << k << "\nroster: roster.yaml\nmission_dir: "
       << fs::absolute(L->mission_dir).string() << "\noutput_dir: "
       << fs::absolute(L->output_dirs.back()).string() << "\nreplay_speed: " << o.speed
-      << "\nmax_wall_s: " << o.max_wall_s << "\nlog_level: warn\n"
-      << CommsYaml(o, L->random_duration_s) << "backend:\n" << backend << o.robot_yaml
+      << "\nmax_wall_s: " << o.max_wall_s << "\nlog_level: warn\n";
+    if (L->base) c << "base_station: " << L->base_id << "\n";
+    c << CommsYaml(o, L->random_duration_s, *L) << "backend:\n" << backend << o.robot_yaml
       << (o.robot_yaml.empty() || o.robot_yaml.back() == '\n' ? "" : "\n");
     if (!c) return IoError("cannot write " + cfg);
+  }
+  if (L->base) {
+    // The base uses robot 0's config as its team config: the same front-end, back-end and
+    // comms blocks as every robot (Cent answers the same problem over the same links).
+    std::ofstream c(L->base_config);
+    c << "# written by chorus run\nbase_id: " << L->base_id << "\nroster: roster.yaml\nmission_dir: "
+      << fs::absolute(L->mission_dir).string() << "\noutput_dir: "
+      << fs::absolute(L->base_output_dir).string() << "\nteam_config: robot0.yaml\nreplay_speed: "
+      << o.speed << "\nmax_wall_s: " << o.max_wall_s << "\nlog_level: warn\n";
+    if (!c) return IoError("cannot write " + L->base_config);
   }
   return Status::Ok();
 }
@@ -175,6 +205,33 @@ std::string Fixed(double v, int d) {
   return os.str();
 }
 
+// The base station's latest "progress" line of its log.jsonl, for the progress lines.
+struct BaseTail {
+  std::streamoff offset = 0;
+  nlohmann::json last;
+  void Read(const std::string& path) {
+    std::ifstream in(path);
+    if (!in) return;
+    in.seekg(offset);
+    std::string line;
+    while (std::getline(in, line)) {
+      if (in.eof()) break;  // a partial last line: read it next time
+      offset = in.tellg();
+      if (line.find("\"event\":\"progress\"") == std::string::npos) continue;
+      nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
+      if (j.is_object()) last = std::move(j);
+    }
+  }
+  std::string Text() const {
+    if (!last.is_object()) return "base: starting";
+    auto num = [&](const char* k) {
+      return last.contains(k) && last[k].is_number() ? std::to_string(last[k].get<int64_t>()) : "?";
+    };
+    return "base: keyframes " + num("keyframes") + ", loops " + num("loops") + ", queue " +
+           num("queue") + ", solves " + num("solves");
+  }
+};
+
 }  // namespace
 
 Status RunTeam(const ExperimentOptions& o, const std::string& self, const TeamLayout& L,
@@ -194,6 +251,29 @@ Status RunTeam(const ExperimentOptions& o, const std::string& self, const TeamLa
     out->robots[k].killed = false;
     return Status::Ok();
   };
+  // The base station first: it is listening when the robots' first keyframes leave.
+  pid_t base_pid = -1;
+  if (L.base) {
+    auto p = Spawn({self, "base", "--config", L.base_config, "--start-unix-s", start_text},
+                   L.base_stdout_log);
+    if (!p.ok()) return p.status();
+    base_pid = *p;
+    out->base.ran = true;
+  }
+  auto poll_base = [&]() {
+    if (base_pid < 0) return;
+    const ExitInfo e = PollChild(base_pid);
+    if (!e.exited) return;
+    out->base.last_exit = e;
+    base_pid = -1;
+    if (e.signal || e.exit_code != 0) {
+      std::string tail;
+      std::ifstream in(L.base_stdout_log);
+      for (std::string line; std::getline(in, line);) tail = line;
+      out->base.failure = "base station ended with " + e.ToString() + ": " + tail;
+      progress << "run: " << out->base.failure << std::endl;
+    }
+  };
   for (int k = 0; k < n; ++k) CHORUS_RETURN_IF_ERROR(launch(k));
 
   struct Timed {
@@ -210,12 +290,16 @@ Status RunTeam(const ExperimentOptions& o, const std::string& self, const TeamLa
   const double stop_mission_s = L.mission_end_s + o.settle_s;
   const double min_stop_wall = start + L.mission_end_s / o.speed + o.min_settle_wall_s;
   std::vector<LogTail> tails(n);
+  BaseTail base_tail;
+  bool team_over = false;  // the robots are done; waiting for the base station
+  double base_deadline_wall = 0;  // unix s: the latest the base is waited for after team_over
   double next_progress = UnixNowS() + 2.0, next_ate = 0;
   std::string ate_text = "-";
   std::optional<eval::TeamTrajectory> gt;  // loaded at the first ATE progress line
-  progress << "run: " << n << " robot processes, mission " << Fixed(L.mission_end_s, 1)
-           << " s at " << o.speed << "x (" << Fixed(L.mission_end_s / o.speed, 1)
-           << " s wall), scenario " << o.scenario << std::endl;
+  progress << "run: " << n << " robot processes" << (L.base ? " + base station" : "")
+           << ", mission " << Fixed(L.mission_end_s, 1) << " s at " << o.speed << "x ("
+           << Fixed(L.mission_end_s / o.speed, 1) << " s wall), scenario " << o.scenario
+           << std::endl;
   Status failure = Status::Ok();
   while (true) {
     SleepS(0.1);
@@ -256,21 +340,35 @@ Status RunTeam(const ExperimentOptions& o, const std::string& self, const TeamLa
         out->failure = failure.message();
       }
     }
+    poll_base();
     const bool pending_restart = next_event < schedule.size();
-    if (alive == 0 && !pending_restart) {
+    const bool settled = now_m >= stop_mission_s && UnixNowS() >= min_stop_wall;
+    if (!team_over && alive == 0 && !pending_restart) {
       out->stop_reason = failure.ok() ? "team_done" : "robot_failed";
-      break;
+      out->stopped_at_s = now_m;
+      team_over = true;
+      // The base station gets the settling time too, and at least min_settle_wall_s after the
+      // team's end (robots slower than the replay speed end after mission end + settle_s).
+      base_deadline_wall = std::max(min_stop_wall, UnixNowS() + o.min_settle_wall_s);
+      if (base_pid > 0 && failure.ok())
+        progress << "run: t=" << Fixed(now_m, 1) << " s: the team is done; waiting for the base "
+                 << "station until t=" << Fixed(stop_mission_s, 1) << " s and "
+                 << Fixed(base_deadline_wall - UnixNowS(), 1) << " s wall from now at most"
+                 << std::endl;
     }
-    if (!failure.ok()) {
+    if (team_over && (base_pid < 0 || !failure.ok() ||
+                      (now_m >= stop_mission_s && UnixNowS() >= base_deadline_wall)))
+      break;
+    if (!team_over && !failure.ok()) {
       out->stop_reason = "robot_failed";
       break;
     }
-    if (now_m >= stop_mission_s && UnixNowS() >= min_stop_wall && !pending_restart) {
+    if (!team_over && settled && !pending_restart) {
       out->stop_reason = "settling_time";
       break;
     }
     if (UnixNowS() - start > o.max_wall_s) {
-      out->stop_reason = "max_wall_s";
+      if (!team_over) out->stop_reason = "max_wall_s";
       break;
     }
     if (UnixNowS() >= next_progress) {
@@ -300,16 +398,25 @@ Status RunTeam(const ExperimentOptions& o, const std::string& self, const TeamLa
                        "/" + std::to_string(n) + " robots)";
         }
       }
+      if (L.base) base_tail.Read((fs::path(L.base_output_dir) / "log.jsonl").string());
       progress << "run: t=" << Fixed(now_m, 1) << " s  robots alive " << alive << "/" << n
                << "  loop closures " << lcs << "  rounds " << rounds << "  ATE so far "
-               << ate_text << std::endl;
+               << ate_text << (L.base ? "  " + base_tail.Text() : "") << std::endl;
     }
   }
-  out->stopped_at_s = mission_now();
+  if (!team_over) out->stopped_at_s = mission_now();
   for (int k = 0; k < n; ++k) {
     if (pid[k] < 0) continue;
     out->robots[k].last_exit = StopChild(pid[k], 10.0);
     out->robots[k].stopped_by_run = true;
+  }
+  if (base_pid > 0) {  // SIGTERM: the base writes its outputs as they are ("stopped")
+    progress << "run: t=" << Fixed(mission_now(), 1) << " s: stopping the base station"
+             << std::endl;
+    out->base.last_exit = StopChild(base_pid, 60.0);
+    out->base.stopped_by_run = true;
+    if (out->base.last_exit.signal == SIGKILL)
+      out->base.failure = "base station did not stop within 60 s of SIGTERM (killed)";
   }
   out->wall_s = UnixNowS() - start;
   progress << "run: stopped at t=" << Fixed(out->stopped_at_s, 1) << " s (" << out->stop_reason

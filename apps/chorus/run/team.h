@@ -9,6 +9,9 @@
 //   DIR/setup/                   roster.yaml, team.key, robot<K>.yaml
 //   DIR/robots/robot<K>/         each robot's output_dir (log.jsonl, summary.json, ...)
 //   DIR/robots/robot<K>.txt      its stdout/stderr
+//   DIR/setup/base.yaml          with a base station (ExperimentOptions::RunsBase): its config
+//   DIR/base/                    the base station's output_dir (summary.json, robot<K>.tum, ...)
+//   DIR/base.txt                 its stdout/stderr
 
 #include <iosfwd>
 #include <string>
@@ -29,6 +32,11 @@ struct TeamLayout {
   double random_duration_s = 0.0;
   std::vector<std::string> notes;  // for the report
   std::vector<std::string> configs, output_dirs, stdout_logs;
+  // The base station (`chorus base`): roster id = robots (the first id after the team), its
+  // config, output_dir and stdout log. Empty paths: no base station.
+  bool base = false;
+  uint32_t base_id = 0;
+  std::string base_config, base_output_dir, base_stdout_log;
 };
 
 // Generates the mission and the configs. `robots` is the mission's team size once generated.
@@ -45,15 +53,29 @@ struct RobotOutcome {
   bool stopped_by_run = false;  // still running at the end: the run stopped it
 };
 
+// The base station process: started with the team, never killed or restarted by the
+// experiment's faults; it stops by itself (every stream complete + its settle time) or gets
+// SIGTERM from the runner at the end (mission end + settling, or the team's end).
+struct BaseOutcome {
+  bool ran = false;
+  ExitInfo last_exit;
+  bool stopped_by_run = false;  // still running at the end: the run sent SIGTERM
+  std::string failure;          // a non-zero exit or a signal the run did not send
+};
+
 struct TeamOutcome {
   std::vector<RobotOutcome> robots;
+  BaseOutcome base;
   double stopped_at_s = 0.0;  // mission time
   double wall_s = 0.0;
   std::string stop_reason;    // "team_done" | "settling_time" | "max_wall_s" | "robot_failed"
   std::string failure;        // the first unexpected robot exit
 };
 
-// Runs the team to its end; progress lines go to `progress`.
+// Runs the team (and the base station, if any) to its end; progress lines go to `progress`.
+// Without a base the run ends when every robot exited (team_done) or at mission end + settling;
+// with one, a team that is done waits for the base to finish until mission end + settling, and
+// at least min_settle_wall_s after the team's end; then the base gets SIGTERM.
 Status RunTeam(const ExperimentOptions& options, const std::string& self_exe,
                const TeamLayout& layout, std::ostream& progress, TeamOutcome* outcome);
 

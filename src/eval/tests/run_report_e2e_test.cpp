@@ -79,7 +79,7 @@ TEST(RunEndToEnd, ThreeRobotProcessesGiveTheTables) {
   std::ifstream md(out / "report.md");
   const std::string report((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
   EXPECT_NE(report.find("| Dist |"), std::string::npos);
-  EXPECT_NE(report.find("| Cent |"), std::string::npos);
+  EXPECT_NE(report.find("| Cent (union graph) |"), std::string::npos);
   EXPECT_NE(report.find("average over links"), std::string::npos);
   fs::remove_all(dir);
 }

@@ -86,6 +86,13 @@ struct TrajectorySnapshot {
 Result<std::vector<TrajectorySnapshot>> ParseSnapshots(std::istream& in, const std::string& source);
 // A missing file is an empty list (robots that write no snapshots); a broken one an error.
 Result<std::vector<TrajectorySnapshot>> ReadSnapshots(const std::string& path);
+// The base station's trajectory_snapshots.jsonl (`chorus base`): {"mission_t_s": T, "robots":
+// {"K": {"in_global_frame": bool, "tum": [...]}, ...}} lines, as one snapshot list per robot
+// (a robot absent from a line has no snapshot at that time). Missing file: empty map.
+Result<std::map<RobotId, std::vector<TrajectorySnapshot>>> ParseTeamSnapshots(
+    std::istream& in, const std::string& source);
+Result<std::map<RobotId, std::vector<TrajectorySnapshot>>> ReadTeamSnapshots(
+    const std::string& path);
 
 // ATE of the team at one moment, over the robots estimated in the global frame then.
 struct AteTimePoint {
@@ -144,7 +151,11 @@ LinkRow AverageLinks(const std::vector<LinkRow>& rows);
 // One system's row of Table I.
 struct SystemRow {
   std::string system;  // "dist" or "cent"
-  std::string label;   // what produced it (e.g. "centralized solve of the union graph")
+  // What produced it: "robots" (Dist), "base_station" (Cent: the `chorus base` process) or
+  // "union_graph" (Cent: the centralized solver on the union of the robots' final graphs);
+  // "" in reports written before the field existed. Table I names the Cent row after it.
+  std::string source;
+  std::string label;   // what produced it, in words
   size_t bow_matches = 0;
   size_t loops = 0;
   double inlier_fraction = 0.0;  // of the loops, 10 cm / 10 deg rule
