@@ -114,4 +114,32 @@ TEST(RunWithBase, BaseNeedsAKeyframeMission) {
   fs::remove(dir.string() + ".txt");
 }
 
+// The robot config key that points a robot at the base station: printed by --print-config
+// (-1 = none), and a robot's own id or an id out of range is refused with the key's name.
+TEST(RunWithBase, RobotConfigBaseStationKey) {
+  const fs::path chorus = fs::path(CHORUS_BIN_DIR) / "chorus";
+  if (!fs::exists(chorus)) GTEST_SKIP() << chorus << " is not built";
+  const fs::path dir = fs::temp_directory_path() / ("chorus_run_key_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  ASSERT_EQ(std::system((chorus.string() + " robot --print-config > " + (dir / "printed.yaml").string())
+                            .c_str()),
+            0);
+  const std::string printed = ReadAll(dir / "printed.yaml");
+  const size_t at = printed.find("\nbase_station: -1  # ");
+  ASSERT_NE(at, std::string::npos) << printed;
+  for (const auto& [value, message] :
+       {std::pair{"0", "base_station: 0 is this robot's own id"},
+        std::pair{"70000", "base_station: must be -1 (none) or a robot id in 0..65535, got 70000"}}) {
+    std::string edited = printed;
+    edited.replace(at + 1, std::string("base_station: -1").size(), std::string("base_station: ") + value);
+    { std::ofstream(dir / "robot.yaml") << edited; }
+    const std::string cmd = chorus.string() + " robot --config " + (dir / "robot.yaml").string() +
+                            " > " + (dir / "out.txt").string() + " 2>&1";
+    EXPECT_NE(std::system(cmd.c_str()), 0) << value;
+    EXPECT_NE(ReadAll(dir / "out.txt").find(message), std::string::npos) << ReadAll(dir / "out.txt");
+  }
+  fs::remove_all(dir);
+}
+
 }  // namespace
