@@ -8,7 +8,7 @@
 namespace chorus::frontend {
 
 uint64_t PeerBow::Missing() const {
-  if (num_published <= first_kept) return 0;
+  if (departed || num_published <= first_kept) return 0;
   const auto lo = received.lower_bound(first_kept);
   const uint64_t have = static_cast<uint64_t>(std::distance(lo, received.end()));
   return num_published - first_kept - std::min(have, num_published - first_kept);
@@ -257,7 +257,7 @@ Status FrontendAgent::Impl::OnBow(RobotId from, const BowVectorsMsg& m, double n
   if (from < id) {
     return Drop(InvalidArgument(where + ": a robot with a smaller id runs this pair itself"));
   }
-  if (!options.inter_robot) return Status::Ok();
+  if (!options.inter_robot || departed.count(from)) return Status::Ok();
   for (const PublishedBow& v : m.vectors) {
     Status st = v.bow.Validate(num_words, where + " seq " + std::to_string(v.seq));
     if (!st.ok()) return Drop(st);

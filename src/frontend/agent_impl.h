@@ -33,6 +33,7 @@ struct PeerBow {
   explicit PeerBow(size_t num_words, const vision::PlaceRecognitionOptions& o) : db(num_words, o) {}
   uint64_t num_published = 0;
   uint64_t first_kept = 0;
+  bool departed = false;  // left the team: nothing is missing any more
   std::set<uint64_t> received;  // seqs
   vision::PlaceRecognizer db;
   std::set<uint64_t> poses;         // keyframes of the vectors in db
@@ -71,6 +72,7 @@ struct FrontendAgent::Impl {
   size_t num_words;
   std::shared_ptr<const vision::Vocabulary> vocabulary;
   std::set<RobotId> reachable;
+  std::set<RobotId> departed;  // AbandonPeer: left the team for good
 
   // Own keyframes and their BoW database (intra-robot queries, peers' vectors query it).
   vision::PlaceRecognizer own_db;

@@ -27,6 +27,7 @@ static LoopClosureMsg ToMessage(const LoopClosure& lc);
 // --- candidates ------------------------------------------------------------------------------
 
 void FrontendAgent::Impl::Offer(const Candidate& c) {
+  if (departed.count(c.other.robot)) return;  // left the team
   ++stats.candidates;
   if (!seen_pairs.insert({c.own, c.other}).second) {
     ++stats.candidates_repeated;
@@ -278,6 +279,32 @@ void FrontendAgent::Impl::Verify(const Candidate& c, const vision::Keyframe& a,
   ++stats.loop_closures_sent;
   unacked.emplace(lc.id, UnackedLoopClosure{ToMessage(lc)});
   ResendLoopClosures(now_s);
+}
+
+// --- peers that left --------------------------------------------------------------------------
+
+AbandonedWork FrontendAgent::AbandonPeer(RobotId peer) {
+  Impl& d = *impl_;
+  AbandonedWork w;
+  if (peer == d.id || !d.departed.insert(peer).second) return w;
+  w.candidates = std::erase_if(d.queue, [&](const Candidate& c) { return c.other.robot == peer; });
+  w.keyframe_requests = std::erase_if(
+      d.in_flight, [&](const auto& r) { return r.second.candidate.other.robot == peer; });
+  w.unacked_loop_closures = std::erase_if(
+      d.unacked, [&](const auto& u) { return u.second.message.to.robot == peer; });
+  auto it = d.peers.find(peer);
+  if (it != d.peers.end()) {
+    w.bow_missing = it->second.Missing();
+    it->second.departed = true;
+  }
+  d.stats.candidates_abandoned += w.candidates + w.keyframe_requests;
+  d.reachable.erase(peer);
+  return w;
+}
+
+uint64_t FrontendAgent::PeerPublished(RobotId peer) const {
+  auto it = impl_->peers.find(peer);
+  return it == impl_->peers.end() ? 0 : it->second.num_published;
 }
 
 // --- loop closures ---------------------------------------------------------------------------

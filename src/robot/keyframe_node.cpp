@@ -300,6 +300,7 @@ void KeyframeNode::UpdateReachable(double now_s) {
   std::set<RobotId> reachable;
   for (RobotId r : transport_->Reachable()) {
     if (options_.base_station && r == *options_.base_station) continue;  // not a peer
+    if (team_->departed().count(r)) continue;                            // left the team
     auto it = held_until_s_.find(r);
     if (it != held_until_s_.end() && now_s < it->second) continue;
     reachable.insert(r);
@@ -413,8 +414,39 @@ Status KeyframeNode::MaybeCheckpoint(double now_s, double mission_s) {
 bool KeyframeNode::MissionComplete() const {
   if (!agent_) return false;
   const frontend::FrontendStats s = frontend_->stats();
-  return next_keyframe_ == mission_.keyframes.size() && s.Idle() && s.bow_missing == 0 &&
-         pending_.empty() && agent_nodes_ == nodes_.size();
+  if (!(next_keyframe_ == mission_.keyframes.size() && s.Idle() && s.bow_missing == 0 &&
+        pending_.empty() && agent_nodes_ == nodes_.size()))
+    return false;
+  // BoW vectors of the larger ids (this robot searches them) that their states announce and no
+  // BoW message told of yet (a last batch on its way or lost): they may still give candidates.
+  if (!options_.frontend.inter_robot) return true;
+  for (RobotId r : mission_.team) {
+    if (r <= mission_.robot || team_->departed().count(r)) continue;
+    if (options_.base_station && r == *options_.base_station) continue;
+    const std::optional<TeamState> st = team_->PeerState(r);
+    if (st && frontend_->PeerPublished(r) < st->bow_published) return false;
+  }
+  return true;
+}
+
+void KeyframeNode::Leave() {
+  if (team_) team_->Leave();
+}
+
+void KeyframeNode::AbandonDeparted() {
+  for (RobotId gone : team_->TakeNewlyDeparted()) {
+    ++stats_.departed_peers;
+    link_->IgnorePeer(gone);
+    const frontend::AbandonedWork w = frontend_->AbandonPeer(gone);
+    stats_.abandoned.candidates += w.candidates;
+    stats_.abandoned.keyframe_requests += w.keyframe_requests;
+    stats_.abandoned.unacked_loop_closures += w.unacked_loop_closures;
+    stats_.abandoned.bow_missing += w.bow_missing;
+    Log().warn("robot {}: robot {} left the team; abandoned {} candidates, {} keyframe requests, "
+               "{} unacknowledged loop closures, {} missing BoW vectors with it",
+               mission_.robot.value(), gone.value(), w.candidates, w.keyframe_requests,
+               w.unacked_loop_closures, w.bow_missing);
+  }
 }
 
 Status KeyframeNode::Step(double mission_s, double now_s) {
@@ -427,10 +459,13 @@ Status KeyframeNode::Step(double mission_s, double now_s) {
   // Loop closures are durable before anything of this step (acks included) leaves.
   CHORUS_RETURN_IF_ERROR(StoreLoopClosures(mission_s));
   CHORUS_RETURN_IF_ERROR(PublishFrontend());
-  team_->HandleStates(&stats_.rejected_states, &stats_.last_error);
+  team_->HandleStates(now_s, &stats_.rejected_states, &stats_.last_error);
+  AbandonDeparted();
   CHORUS_RETURN_IF_ERROR(FlushToAgent());
   const size_t led = agent_->led_rounds().size();
-  CHORUS_RETURN_IF_ERROR(link_->Step(now_s));
+  // Once the team is done (or this robot left) the estimate is final: no more rounds, whoever
+  // leaves the cluster now.
+  if (!team_->left()) CHORUS_RETURN_IF_ERROR(link_->Step(now_s));
   for (size_t k = led; k < agent_->led_rounds().size(); ++k) {
     KeyframeNodeEvent e;
     e.kind = KeyframeNodeEvent::Kind::kRoundEnded;
@@ -440,9 +475,13 @@ Status KeyframeNode::Step(double mission_s, double now_s) {
   }
   CHORUS_RETURN_IF_ERROR(MaybeCheckpoint(now_s, mission_s));
   stats_.frontend = frontend_->stats();
-  const bool complete = MissionComplete();
-  CHORUS_RETURN_IF_ERROR(team_->MaybeBroadcast(now_s, complete, agent_->in_round()));
-  team_->Update(now_s, complete, agent_->in_round(), agent_->led_rounds().size());
+  TeamState state;
+  state.complete = MissionComplete();
+  state.in_round = agent_->in_round();
+  state.rounds_led = agent_->led_rounds().size();
+  state.bow_published = stats_.frontend.bow_published;
+  CHORUS_RETURN_IF_ERROR(team_->MaybeBroadcast(now_s, state));
+  team_->Update(now_s, state);
   return Status::Ok();
 }
 

@@ -43,7 +43,12 @@ std::vector<uint8_t> EncodeU64(uint64_t v) {
 }  // namespace
 
 const char* ToString(NodeStopReason reason) {
-  return reason == NodeStopReason::kTeamDone ? "team_done" : "running";
+  switch (reason) {
+    case NodeStopReason::kRunning: return "running";
+    case NodeStopReason::kTeamDone: return "team_done";
+    case NodeStopReason::kLeft: return "left";
+  }
+  return "unknown";
 }
 
 const char* ToString(NodeEvent::Kind kind) {
@@ -160,7 +165,11 @@ Status RobotNode::AddDue(double mission_s) {
     pending_.push_back(rec.measurement);
     events_.push_back({NodeEvent::Kind::kLoopClosureDetected, mission_s, rec.id, lc.other,
                        rec.measurement, {}});
-    if (lc.inter_robot) last_sent_s_[rec.id] = -std::numeric_limits<double>::infinity();
+    if (lc.inter_robot && team_->departed().count(lc.other)) {
+      ++stats_.abandoned_unacked_loop_closures;  // it left: nobody to send it to
+    } else if (lc.inter_robot) {
+      last_sent_s_[rec.id] = -std::numeric_limits<double>::infinity();
+    }
   }
   return Status::Ok();
 }
@@ -292,7 +301,8 @@ Status RobotNode::Step(double mission_s, double now_s) {
   CHORUS_RETURN_IF_ERROR(AddDue(mission_s));
   CHORUS_RETURN_IF_ERROR(HandleLoopClosures(mission_s));
   CHORUS_RETURN_IF_ERROR(HandleAcks(mission_s));
-  team_->HandleStates(&stats_.rejected_messages, &stats_.last_error);
+  team_->HandleStates(now_s, &stats_.rejected_messages, &stats_.last_error);
+  AbandonDeparted();
   // A robot that just became reachable (back from a disconnection or a restart) first gets
   // what the transport still holds for it; copies follow only a resend period later.
   std::set<RobotId> newly_reachable;
@@ -319,16 +329,45 @@ Status RobotNode::Step(double mission_s, double now_s) {
   }
   CHORUS_RETURN_IF_ERROR(FlushToAgent());
   const size_t led = agent_->led_rounds().size();
-  CHORUS_RETURN_IF_ERROR(link_->Step(now_s));
+  // Once the team is done (or this robot left) the estimate is final: no more rounds, whoever
+  // leaves the cluster now.
+  if (!team_->left()) CHORUS_RETURN_IF_ERROR(link_->Step(now_s));
   for (size_t k = led; k < agent_->led_rounds().size(); ++k) {
     NodeEvent e{NodeEvent::Kind::kRoundEnded, mission_s, 0, mission_.robot, {}, {}};
     e.round = agent_->led_rounds()[k];
     events_.push_back(std::move(e));
   }
   CHORUS_RETURN_IF_ERROR(MaybeCheckpoint(now_s, mission_s));
-  CHORUS_RETURN_IF_ERROR(team_->MaybeBroadcast(now_s, MissionComplete(), agent_->in_round()));
-  team_->Update(now_s, MissionComplete(), agent_->in_round(), agent_->led_rounds().size());
+  TeamState state;
+  state.complete = MissionComplete();
+  state.in_round = agent_->in_round();
+  state.rounds_led = agent_->led_rounds().size();
+  CHORUS_RETURN_IF_ERROR(team_->MaybeBroadcast(now_s, state));
+  team_->Update(now_s, state);
   return Status::Ok();
+}
+
+void RobotNode::Leave() {
+  if (team_) team_->Leave();
+}
+
+void RobotNode::AbandonDeparted() {
+  for (RobotId gone : team_->TakeNewlyDeparted()) {
+    ++stats_.departed_peers;
+    link_->IgnorePeer(gone);
+    const auto& lcs = store_->contents().loop_closures;
+    const uint64_t unacked = std::erase_if(last_sent_s_, [&](const auto& e) {
+      const Measurement& m = lcs.at(e.first).measurement;
+      return m.from.robot == gone || m.to.robot == gone;
+    });
+    const uint64_t expected =
+        std::erase_if(expected_, [&](uint64_t id) { return LoopClosureDetector(id) == gone; });
+    stats_.abandoned_unacked_loop_closures += unacked;
+    stats_.abandoned_expected_loop_closures += expected;
+    Log().warn("robot {}: robot {} left the team; abandoned {} unacknowledged and {} expected "
+               "loop closures with it",
+               mission_.robot.value(), gone.value(), unacked, expected);
+  }
 }
 
 PoseGraph RobotNode::Graph() const {

@@ -189,6 +189,12 @@ json NodeSummaryJson(const robot::RobotNode& node) {
          {"checkpoints", s.checkpoints},
          {"restored_poses", s.restored_poses},
          {"restored_loop_closures", s.restored_loop_closures},
+         // Peers that left (goodbye) while this robot ran, and the work abandoned with them.
+         {"departed_peers", s.departed_peers},
+         {"abandoned",
+          {{"unacked_loop_closures", s.abandoned_unacked_loop_closures},
+           {"expected_loop_closures", s.abandoned_expected_loop_closures},
+           {"total", s.abandoned_unacked_loop_closures + s.abandoned_expected_loop_closures}}},
          // Flat copies of the back-end figures (kept for the pose-graph bench and tests).
          {"in_global_frame", node.agent().in_global_frame()},
          {"rounds_led", node.agent().led_rounds().size()},
@@ -236,6 +242,14 @@ json NodeSummaryJson(const robot::KeyframeNode& node) {
          {"restored_loop_closures", s.restored_loop_closures},
          {"restored_acks", s.restored_acks},
          {"peer_restarts", s.peer_restarts},
+         // Peers that left (goodbye) while this robot ran, and the work abandoned with them.
+         {"departed_peers", s.departed_peers},
+         {"abandoned",
+          {{"candidates", s.abandoned.candidates},
+           {"keyframe_requests", s.abandoned.keyframe_requests},
+           {"unacked_loop_closures", s.abandoned.unacked_loop_closures},
+           {"bow_missing", s.abandoned.bow_missing},
+           {"total", s.abandoned.Total()}}},
          {"frontend_bytes_sent", s.frontend_bytes_sent},
          {"in_global_frame", node.agent().in_global_frame()},
          {"rounds_led", node.agent().led_rounds().size()},

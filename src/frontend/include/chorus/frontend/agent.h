@@ -82,6 +82,17 @@ struct LoopClosure {
   double time_s = 0;  // when this robot got it (verified or received)
 };
 
+// What AbandonPeer dropped: work that needed a robot that left the team.
+struct AbandonedWork {
+  uint64_t candidates = 0;         // queued candidates with its keyframes
+  uint64_t keyframe_requests = 0;  // requests for its keyframes in flight
+  uint64_t unacked_loop_closures = 0;  // verified here, sent, never acknowledged
+  uint64_t bow_missing = 0;            // its vectors known to exist, never received
+  uint64_t Total() const {
+    return candidates + keyframe_requests + unacked_loop_closures + bow_missing;
+  }
+};
+
 class FrontendAgent {
  public:
   // `num_words`: size of the vocabulary every robot uses (bounds BoW word ids).
@@ -110,6 +121,14 @@ class FrontendAgent {
   Status RestoreLoopClosure(const LoopClosure& loop_closure, bool acknowledged);
   // Ids of the inter-robot loop closures this robot verified that the peer acknowledged.
   std::set<LoopClosureId> AckedLoopClosures() const;
+  // `peer` left the team for good (its goodbye): drops the work that needs it (returned, for the
+  // robot's counts; its unacknowledged loop closures stay in loop_closures()), and from now on
+  // ignores its BoW vectors and offers no candidate with its keyframes. Idle() and bow_missing
+  // no longer wait for it. A second call returns nothing.
+  AbandonedWork AbandonPeer(RobotId peer);
+  // How many BoW vectors `peer` (a larger id) published as far as this robot knows (0 before
+  // any of its BoW messages arrived).
+  uint64_t PeerPublished(RobotId peer) const;
 
   // Periodic work: BoW flush and heartbeats, resend requests, keyframe requests and timeouts,
   // intra-robot verifications, loop-closure resends.

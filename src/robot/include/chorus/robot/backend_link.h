@@ -68,6 +68,9 @@ class BackendLink {
   // Hands received envelopes to the agent, updates its reachable set, ticks it and publishes
   // its outbox. Call after every transport Poll. Errors only for a broken transport.
   Status Step(double now_s);
+  // From now on `peer` is not a back-end peer (it left the team): out of the agent's reachable
+  // set at the next Step, as options().ignored_peers, so that no round waits for it.
+  void IgnorePeer(RobotId peer) { options_.ignored_peers.insert(peer); }
 
   const BackendLinkStats& stats() const { return stats_; }
   const std::set<RobotId>& reachable() const { return reachable_; }

@@ -184,6 +184,12 @@ struct KeyframeNodeStats {
   uint64_t base_keyframes_sent = 0;    // keyframes published to the base station
   uint64_t base_publish_failures = 0;  // base messages the transport refused
   bool base_end_sent = false;          // the end-of-stream message went out
+  // Peers that left the team (their goodbye, node_common.h) while this robot still ran, and the
+  // front-end work that needed them, abandoned (frontend::AbandonedWork): candidates, keyframe
+  // requests, own loop closures they never acknowledged (in this robot's graph, perhaps not in
+  // theirs), their BoW vectors never received.
+  uint64_t departed_peers = 0;
+  frontend::AbandonedWork abandoned;
   std::string last_error;            // the last rejected message: why, origin and topic
   frontend::FrontendStats frontend;  // the front-end's stats at the last Step
 };
@@ -225,9 +231,13 @@ class KeyframeNode {
   Status Step(double mission_s, double now_s);
 
   // Every keyframe added, the front-end idle (nothing queued, in flight or unacknowledged, no
-  // BoW vector missing) and every coarse node and loop closure handed to the back-end.
+  // BoW vector missing, and every BoW vector the peers' states say they published known of)
+  // and every coarse node and loop closure handed to the back-end.
   bool MissionComplete() const;
   NodeStopReason stop_reason() const;
+  // Stops taking part before the team is done (SIGTERM): the following Steps say goodbye, so
+  // that the peers abandon (and count) the work that needs this robot instead of waiting for it.
+  void Leave();
 
   // The coarse graph: own nodes (the back-end's estimate, global frame once aligned) with every
   // measurement that touches them; peer nodes touched by inter-robot loop closures at the
@@ -265,6 +275,8 @@ class KeyframeNode {
   void UpdateReachable(double now_s);
   Status FlushToAgent();
   Status MaybeCheckpoint(double now_s, double mission_s);
+  // Drops the front-end work that needs peers that left (goodbyes seen by the team monitor).
+  void AbandonDeparted();
   // The centralized baseline's copies (options_.base_station set).
   void PublishToBase(const vision::Keyframe& keyframe, const Pose3& T_odom_body);
   void MaybeEndToBase();

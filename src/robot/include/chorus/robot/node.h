@@ -7,7 +7,9 @@
 //
 // Topics (reliable): "robot/loop_closure" (priority 5), "robot/loop_closure_ack" (priority 5),
 // the back-end's (priority 7); and "robot/state" (unreliable-latest, priority 4): whether the
-// robot finished its mission, so that the team knows when everyone is done.
+// robot finished its mission, so that the team knows when everyone is done, and goodbyes (a
+// robot that left is not waited for: the work that needed it is abandoned and counted in
+// NodeStats; see node_common.h for the protocol).
 //
 // The node never sleeps and never reads a clock: the application calls Step(now) with the
 // mission time, after polling the transport.
@@ -48,6 +50,7 @@ struct NodeOptions {
 enum class NodeStopReason {
   kRunning,
   kTeamDone,  // every robot finished and the back-end settled
+  kLeft,      // told to leave before the team was done (Leave); the peers were told
 };
 const char* ToString(NodeStopReason reason);
 
@@ -64,6 +67,13 @@ struct NodeStats {
   uint64_t restored_poses = 0, restored_loop_closures = 0;
   bool restored_checkpoint = false;
   std::string last_error;  // the last rejected message: why, origin and topic
+  // Peers that left the team (their goodbye, see node_common.h) while this robot still ran, and
+  // the work that needed them, abandoned: own inter-robot loop closures they never acknowledged
+  // or that were detected after they left (in this robot's graph, perhaps not in theirs), and
+  // expected ones they never sent.
+  uint64_t departed_peers = 0;
+  uint64_t abandoned_unacked_loop_closures = 0;
+  uint64_t abandoned_expected_loop_closures = 0;
 };
 
 // Something to log (JSON lines in the app).
@@ -99,6 +109,9 @@ class RobotNode {
   // received.
   bool MissionComplete() const;
   NodeStopReason stop_reason() const;
+  // Stops taking part before the team is done (SIGTERM): the following Steps say goodbye, so
+  // that the peers abandon (and count) the work that needs this robot instead of waiting for it.
+  void Leave();
 
   // Own poses (the back-end's estimate, global frame once aligned) with every measurement that
   // touches them; other robots' poses that inter-robot loop closures touch are included at the
@@ -118,6 +131,8 @@ class RobotNode {
   Status HandleLoopClosures(double mission_s);
   Status HandleAcks(double mission_s);
   Status MaybeCheckpoint(double now_s, double mission_s);
+  // Drops the work that needs peers that left (goodbyes seen by the team monitor).
+  void AbandonDeparted();
 
   RobotMission mission_;
   comms::Transport* transport_;
