@@ -63,6 +63,23 @@ def main():
         "(robot 0's own SE(3) alignment to the ground truth); *ATE* = position RMSE over the "
         "robots in the frame under one SE(3) team alignment (as `chorus dpgo`'s and "
         "`chorus run`'s Dist ATE).\n")
+    L.append(
+        "Stage 1 now (`src/distributed/frame_init.cpp`, `agent.cpp`; defaults in "
+        "`FrameInitOptions`): every candidate frame seeds a hypothesis (the candidates that "
+        "agree with it within the drift model); the best has the most independent members, "
+        "where members count as independent only when their own poses are "
+        "`min_separation_poses` = 5 poses *and* `min_separation_m` = 10 m apart along the path. "
+        "It is accepted with >= `min_inliers` = 3 independent members (the paper's rule), or as "
+        "a single revisit with >= `single_revisit_min_inliers` = 4 members when the strongest "
+        "hypothesis with a different frame (sharing at most half its members) has at most "
+        "`single_revisit_max_competitor_ratio` = 0.25 of its members. Robots align through any "
+        "robot already in the frame (chains). An aligned robot re-checks whenever loop closures "
+        "or neighbour poses arrive between rounds: it compares the best hypothesis with the "
+        "support of its accepted frame (applied to its odometry) and re-aligns when the best is "
+        "a different frame with >= `realign_margin` = 2 more independent members; it ignores "
+        "robots in the frame through it and robots hanging on a weaker single-revisit root "
+        "(`StatusMsg::frame_root`), and a re-alignment bumps `StatusMsg::frame_epoch`, which "
+        "voids the drift-gate decisions others took against its old poses.\n")
     head = ("| preset | path | seed | reachable | in frame: before / after / Cent | "
             "wrong: before / after / Cent | ATE (m): before / after / Cent | bench time (s) |")
     L.append(head)

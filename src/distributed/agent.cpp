@@ -289,8 +289,14 @@ void Agent::Impl::OnPublicPoses(const PublicPosesMsg& m, double now) {
     return;
   }
   if (!m.in_global_frame) return;
-  for (const auto& [id, T] : m.poses) global_neighbor_poses[id] = T;
-  frame_data_changed = true;
+  bool new_pose = false;
+  for (const auto& [id, T] : m.poses) {
+    new_pose |= global_neighbor_poses.insert_or_assign(id, T).second;
+  }
+  // Stage 1 runs again on new evidence; a robot whose frame hangs on robot 0 through links of
+  // min_inliers independent members re-checks only then (not after every round's pose update:
+  // the loop closures it is judged on are the same), one hanging on a revisit on every update.
+  if (!in_global || new_pose || frame_root != RobotId(0)) frame_data_changed = true;
 }
 
 void Agent::Impl::OnWeights(const WeightsMsg& m) {
@@ -390,16 +396,16 @@ void Agent::Impl::TryFrameInit() {
                recheck ? "re-check" : "initialization", est.status().ToString());
     return;
   }
-  if (!est->accepted || (recheck && !est->realign)) {
+  // A frame accepted on a single revisit that the best hypothesis, now with min_inliers
+  // independent members, confirms is re-estimated from all of them: a frame from one place is
+  // off by its rotation error times the distance from there, which can leave GNC a start it does
+  // not recover from.
+  const bool confirm = recheck && !est->realign && frame_revisit > 0 &&
+                       est->acceptance == FrameAcceptance::kIndependent &&
+                       2 * est->current_shared >= est->inliers;
+  if (!est->accepted || (recheck && !est->realign && !confirm)) {
     Log().debug("robot {}: frame {}: {}", self.value(), recheck ? "re-check" : "initialization",
                 est->message);
-    // The current frame now has independent support: it no longer hangs on its revisit.
-    if (recheck && frame_revisit > 0 &&
-        int(est->current_independent) >= options.frame_init.min_inliers) {
-      frame_revisit = 0;
-      frame_support = est->current_support_robots;
-      UpdateRoot();
-    }
     return;
   }
   T_world_local = est->T_world_local;
@@ -422,8 +428,8 @@ void Agent::Impl::TryFrameInit() {
   std::string ignored;
   for (RobotId r : context.excluded) ignored.append(" ").append(std::to_string(r.value()));
   Log().info("robot {}: {} the global frame ({}, {}; ignored:{})", self.value(),
-             recheck ? "re-aligned in" : "in", ToString(est->acceptance), est->message,
-             ignored.empty() ? " none" : ignored);
+             confirm ? "confirmed in" : (recheck ? "re-aligned in" : "in"),
+             ToString(est->acceptance), est->message, ignored.empty() ? " none" : ignored);
 }
 
 }  // namespace chorus::distributed

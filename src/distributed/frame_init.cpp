@@ -263,6 +263,7 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
       shared += in_best[k];
       out.current_support_robots.insert(c[k].other.robot);
     }
+    out.current_shared = shared;
     out.current_inliers = current.members.size();
     out.current_independent = current.independent;
     // The best hypothesis is a different frame (most of its members disagree with the current

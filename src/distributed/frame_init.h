@@ -43,6 +43,7 @@ struct FrameEstimate {
   size_t current_inliers = 0;
   size_t current_independent = 0;
   std::set<RobotId> current_support_robots;
+  size_t current_shared = 0;  // members of the best hypothesis consistent with the current one
   bool realign = false;
   std::string message;
 };

@@ -39,12 +39,15 @@ struct FrameInitOptions {
   // other robots' loop closures tell better. 0: off (the paper's rule only).
   int single_revisit_min_inliers = 4;
   double single_revisit_max_competitor_ratio = 0.25;
-  // Re-check: an aligned robot (not robot 0) estimates its frame again whenever new loop
-  // closures or neighbour poses arrive between rounds, ignoring robots that are in the global
-  // frame through it; when the best hypothesis disagrees with its current estimate and has at
-  // least realign_margin more independent members than the loop closures consistent with that
-  // estimate, it re-aligns (its poses restart from the new frame and its odometry) and says so
-  // (StatusMsg::frame_epoch), so that robots aligned through it re-check too.
+  // Re-check: an aligned robot (not robot 0) estimates its frame again between rounds when new
+  // evidence arrives (inter-robot loop closures, neighbour poses it had not seen, a neighbour's
+  // re-alignment) and, while its frame hangs on a single revisit, on every neighbour pose
+  // update. It ignores robots in the global frame through it and robots hanging on a weaker
+  // revisit (StatusMsg::frame_root). When the best hypothesis is a different frame than its
+  // accepted one (applied to its odometry) and has at least realign_margin more independent
+  // members than that frame's support, it re-aligns (its poses restart from the new frame and
+  // its odometry) and says so (StatusMsg::frame_epoch), so that robots aligned through it
+  // re-check too and drift-gate decisions taken against its old poses are dropped.
   bool recheck = true;
   int realign_margin = 2;
   // Robust single-pose averaging (GNC-TLS) settings.
