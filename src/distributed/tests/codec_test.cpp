@@ -75,6 +75,23 @@ TEST(Codec, RoundTripsEveryMessage) {
     EXPECT_TRUE(Decode(Encode(m)).ok()) << MessageName(m);
 }
 
+TEST(Codec, StatusCarriesTheFrameProvenance) {
+  StatusMsg st;
+  st.robot = RobotId(5);
+  st.in_global_frame = true;
+  st.frame_epoch = 3;
+  st.frame_ancestors = {RobotId(1), RobotId(2)};
+  st.frame_root = RobotId(1);
+  st.frame_root_support = 6;
+  auto d = Decode(Encode(Message(st)));
+  ASSERT_TRUE(d.ok()) << d.status().ToString();
+  const StatusMsg& back = std::get<StatusMsg>(*d);
+  EXPECT_EQ(back.frame_epoch, 3u);
+  EXPECT_EQ(back.frame_ancestors, st.frame_ancestors);
+  EXPECT_EQ(back.frame_root, RobotId(1));
+  EXPECT_EQ(back.frame_root_support, 6u);
+}
+
 TEST(Codec, RejectsBadOdometryAndGncCounts) {
   PublicPosesMsg p;
   p.robot = RobotId(2);
