@@ -21,6 +21,20 @@ def wrong(system):
     return [r for r in system["in_frame"] if r != 0 and per[str(r)] > WRONG_M]
 
 
+def worse_than_cent(system, cent):
+    """In-frame robots (not 0) more than WRONG_M further off in robot 0's frame than in Cent's
+    solve, or off by more than WRONG_M where Cent leaves them out."""
+    per, cper = system["rmse_in_robot0_frame_m"], cent["rmse_in_robot0_frame_m"]
+    out = []
+    for r in system["in_frame"]:
+        if r == 0:
+            continue
+        ref = cper[str(r)] if r in cent["in_frame"] else 0.0
+        if per[str(r)] > ref + WRONG_M:
+            out.append(r)
+    return out
+
+
 def fmt_robots(robots):
     return ",".join(str(r) for r in robots) if robots else "-"
 
@@ -60,9 +74,15 @@ def main():
         "(what could be aligned); *in frame* = Dist: robots stage 1 aligned, Cent: robots "
         "joined to robot 0 by inter-robot loop closures GNC kept (weight >= 0.5); *wrong* = "
         f"robots in the frame whose position RMSE in robot 0's frame exceeds {WRONG_M:g} m "
-        "(robot 0's own SE(3) alignment to the ground truth); *ATE* = position RMSE over the "
+        "(robot 0's own SE(3) alignment to the ground truth; on the ~1 km paper-size paths "
+        "that alignment's rotation error alone moves far robots by tens of metres, so read it "
+        "with the next column); *worse than Cent* = Dist robots in the frame more than "
+        f"{WRONG_M:g} m further off in robot 0's frame than in Cent's solve (or than 0 where "
+        "Cent leaves them out); *ATE* = position RMSE over the "
         "robots in the frame under one SE(3) team alignment (as `chorus dpgo`'s and "
-        "`chorus run`'s Dist ATE).\n")
+        "`chorus run`'s Dist ATE); *Dist compute* = wall time all agents spent computing "
+        "(`TeamRunResult::total_compute_s`: stage 1, its re-checks and stage 2); *bench time* = "
+        "wall time of `frame_init_bench` (both Dist runs and Cent).\n")
     L.append(
         "Stage 1 now (`src/distributed/frame_init.cpp`, `agent.cpp`; defaults in "
         "`FrameInitOptions`): every candidate frame seeds a hypothesis (the candidates that "
@@ -81,23 +101,30 @@ def main():
         "(`StatusMsg::frame_root`), and a re-alignment bumps `StatusMsg::frame_epoch`, which "
         "voids the drift-gate decisions others took against its old poses.\n")
     head = ("| preset | path | seed | reachable | in frame: before / after / Cent | "
-            "wrong: before / after / Cent | ATE (m): before / after / Cent | bench time (s) |")
+            "wrong: before / after / Cent | worse than Cent: before / after | "
+            "ATE (m): before / after / Cent | Dist compute (s): before / after | "
+            "bench time (s) |")
     L.append(head)
-    L.append("| --- | --- | ---: | ---: | --- | --- | --- | ---: |")
+    L.append("| --- | --- | ---: | ---: | --- | --- | --- | --- | --- | ---: |")
     totals = {}
     for preset, path, robots, seed, j, cmd, t in rows:
         reach = len(j["reachable"])
         inf = [len(j[s]["in_frame"]) for s, _ in SYSTEMS]
         wr = [wrong(j[s]) for s, _ in SYSTEMS]
         ate = [j[s]["ate_m"] for s, _ in SYSTEMS]
+        wc = [worse_than_cent(j[s], j["cent"]) for s in ("before", "after")]
         L.append(
             f"| {preset} | {path} | {seed} | {reach}/{robots} | "
             + " / ".join(str(x) for x in inf) + " | "
             + " / ".join(fmt_robots(w) for w in wr) + " | "
-            + " / ".join(f"{a:.2f}" for a in ate) + f" | {t:.0f} |")
+            + " / ".join(fmt_robots(w) for w in wc) + " | "
+            + " / ".join(f"{a:.2f}" for a in ate) + " | "
+            + f"{j['before']['compute_s']:.1f} / {j['after']['compute_s']:.1f} | {t:.0f} |")
         k = (preset, path)
         tot = totals.setdefault(k, {"reach": 0, "n": 0, "in": [0, 0, 0], "wrong": [0, 0, 0],
-                                    "ate": [[], [], []], "robots": 0})
+                                    "worse": [0, 0], "ate": [[], [], []], "robots": 0})
+        tot["worse"][0] += len(wc[0])
+        tot["worse"][1] += len(wc[1])
         tot["reach"] += reach
         tot["robots"] += robots
         tot["n"] += 1
@@ -108,13 +135,15 @@ def main():
     L.append("")
     L.append("Per preset and path, over the seeds (robot counts summed, ATE median):\n")
     L.append("| preset | path | seeds | reachable | in frame: before / after / Cent | "
-             "wrong: before / after / Cent | median ATE (m): before / after / Cent |")
-    L.append("| --- | --- | ---: | ---: | --- | --- | --- |")
+             "wrong: before / after / Cent | worse than Cent: before / after | "
+             "median ATE (m): before / after / Cent |")
+    L.append("| --- | --- | ---: | ---: | --- | --- | --- | --- |")
     for (preset, path), tot in totals.items():
         L.append(
             f"| {preset} | {path} | {tot['n']} | {tot['reach']}/{tot['robots']} | "
             + " / ".join(str(x) for x in tot["in"]) + " | "
             + " / ".join(str(x) for x in tot["wrong"]) + " | "
+            + " / ".join(str(x) for x in tot["worse"]) + " | "
             + " / ".join(f"{statistics.median(a):.2f}" for a in tot["ate"]) + " |")
     L.append("")
     L.append("Commands (each mission; `frame_init_bench` is `" + build +
