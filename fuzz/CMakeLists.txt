@@ -27,7 +27,7 @@ add_executable(comms_frame_fuzzer
   frame_fuzzer.cpp ${gen}/chorus/comms/wire.pb.cc
   ${comms}/types.cpp ${comms}/auth.cpp ${comms}/frame.cpp ${comms}/faults.cpp ${comms}/scenario.cpp
   ${comms}/roster.cpp ${comms}/stats.cpp ${comms}/routing.cpp ${comms}/state_store.cpp
-  ${comms}/wire_check.cpp ${comms}/path_control.cpp ${comms}/core.cpp ${comms}/core_send.cpp
+  ${comms}/wire_check.cpp ${comms}/path_control.cpp ${comms}/link_rate.cpp ${comms}/core.cpp ${comms}/core_send.cpp
   ${comms}/core_reliable.cpp ${comms}/core_receive.cpp ${comms}/core_state.cpp
   ${root}/src/common/status.cpp ${root}/src/common/log.cpp)
 target_include_directories(comms_frame_fuzzer SYSTEM PRIVATE ${gen})

@@ -3,7 +3,7 @@
 # delay-based windows) and statistics (see transport.h).
 chorus_add_library(comms
   SOURCES types.cpp auth.cpp frame.cpp faults.cpp scenario.cpp roster.cpp stats.cpp
-          routing.cpp state_store.cpp wire_check.cpp path_control.cpp core.cpp core_send.cpp
+          routing.cpp state_store.cpp wire_check.cpp path_control.cpp link_rate.cpp core.cpp core_send.cpp
           core_reliable.cpp core_receive.cpp core_state.cpp memory_transport.cpp enet_transport.cpp
           net_util.cpp
   DEPS chorus::graph chorus::common
@@ -12,7 +12,7 @@ chorus_add_proto(chorus_comms FILES ${CMAKE_CURRENT_SOURCE_DIR}/proto/chorus/com
 
 chorus_add_test(test_comms
   SOURCES tests/memory_transport_test.cpp tests/enet_transport_test.cpp tests/units_test.cpp
-          tests/multiprocess_test.cpp tests/path_control_test.cpp
+          tests/multiprocess_test.cpp tests/path_control_test.cpp tests/link_rate_test.cpp
   DEPS chorus::comms nlohmann_json::nlohmann_json
   LABELS comms)
 target_include_directories(test_comms PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -58,6 +58,7 @@ Result<std::unique_ptr<TransportCore>> TransportCore::Create(const TransportOpti
     if (e.id == options.self) continue;
     Link& l = core->links_[e.id];
     l.peer = e.id;
+    l.rate_control = LinkRateControl(options.adaptive);
   }
   return core;
 }
@@ -355,6 +356,9 @@ StatsSnapshot TransportCore::Stats() const {
     ls.frames_received = l.frames_received;
     ls.frame_bytes_received = l.frame_bytes_received;
     ls.queue_bytes = l.queued_bytes;
+    ls.pace_rate_bytes_per_s = PaceRate(l);
+    ls.link_queue_delay_s = l.rate_control.outgoing_queue_delay_s();
+    ls.pace_decreases = l.rate_control.decreases();
     for (const auto& q : l.queues) ls.queue_frames += q.size();
     for (const auto& [tid, ts] : l.topic_stats) {
       auto t = topics_.find(tid);

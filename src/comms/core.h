@@ -70,6 +70,7 @@ class TransportCore final : public Transport {
   enum class ChunkState : uint8_t { kPending, kInFlight, kAcked };
   struct ChunkTx {
     int64_t tx_ns = 0;           // last transmission
+    int64_t first_tx_ns = 0;     // first transmission (an echo of it is still a valid sample)
     uint32_t transmissions = 0;  // how often sent (Data.transmission of the last one)
     ChunkState state = ChunkState::kPending;
   };
@@ -165,6 +166,8 @@ class TransportCore final : public Transport {
     std::map<uint32_t, std::pair<double, int64_t>> budget;  // topic -> (tokens, last refill)
     double pace_tokens = 0;  // link_rate_bytes_per_s pacing
     int64_t pace_ns = -1;
+    // Adaptive pacing (options.adaptive_pacing), fed by heartbeats.
+    LinkRateControl rate_control;
   };
   struct Delivery {
     const Topic* topic;
@@ -183,6 +186,8 @@ class TransportCore final : public Transport {
   bool SendBody(Link& l, bool handshake, const std::string& body, uint32_t topic_id);
   void Schedule(Link& l, int64_t now);
   bool PaceAllows(Link& l, size_t bytes, int64_t now);
+  // Bytes/s the link is paced at (configured, else adaptive; 0 = none).
+  double PaceRate(const Link& l) const;
   bool BudgetAllows(Link& l, uint32_t topic_id, size_t bytes, int64_t now);
   void EnqueueRelay(Link& l, int priority, QueuedFrame f);
   void LinkDown(Link& l, int64_t now);

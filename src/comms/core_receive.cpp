@@ -118,7 +118,10 @@ void TransportCore::HandleHello(Link& l, const wire::Hello& h, uint64_t sender_i
 }
 
 void TransportCore::HandleHeartbeat(Link& l, const wire::Heartbeat& hb, int64_t now) {
-  (void)l;
+  l.rate_control.OnPeerHeartbeat(hb.sent_time_ns(), now);
+  // A hostile delay beyond 2^62 ns would wrap negative; clamp it (it only cuts the rate).
+  const uint64_t queue_ns = std::min<uint64_t>(hb.incoming_queue_delay_ns(), uint64_t{1} << 62);
+  l.rate_control.OnReport(NsToSeconds(static_cast<int64_t>(queue_ns)), hb.frame_bytes_received(), now);
   bool changed = false;
   for (const wire::LinkStateEntry& e : hb.link_state()) {
     LinkStateAd ad;

@@ -86,6 +86,7 @@ bool TransportCore::SendNextChunk(Link& l, const std::vector<OutStream*>& stream
   if (!SendBody(l, false, msg.SerializeAsString(), s.topic_id)) return false;
   ++c.transmissions;
   c.tx_ns = now;
+  if (c.transmissions == 1) c.first_tx_ns = now;
   c.state = ChunkState::kInFlight;
   --m.pending;
   --s.pending_chunks;
@@ -217,13 +218,19 @@ void TransportCore::HandleStreamAcks(RobotId from, const wire::Ack& a, int64_t n
     uint32_t ci = 0;
     // The echoed transmission (before the cumulative part drops its message).
     if (sa.echo_seq() > 0) {
+      // The echo names the transmission that arrived: the latest one, or the first one (whose
+      // time is kept too). Without the latter, a queue longer than the timeout would leave
+      // only retransmitted chunks, no sample would show the queue, and the timeout would stay
+      // short and keep resending into it.
       ChunkTx* c = FindChunk(s, sa.echo_seq(), &pos, &ci);
-      if (c && c->transmissions > 0 && c->transmissions == sa.echo_transmission() &&
-          c->state != ChunkState::kPending && now > c->tx_ns) {
-        const uint64_t elapsed = static_cast<uint64_t>(now - c->tx_ns);
+      const bool latest = c && c->transmissions > 0 && c->transmissions == sa.echo_transmission();
+      const bool first = c && c->transmissions > 1 && sa.echo_transmission() == 1;
+      const int64_t tx = latest ? c->tx_ns : first ? c->first_tx_ns : 0;
+      if ((latest || first) && now > tx) {
+        const uint64_t elapsed = static_cast<uint64_t>(now - tx);
         if (sa.echo_hold_ns() < elapsed)
           p.control.OnRttSample(NsToSeconds(static_cast<int64_t>(elapsed - sa.echo_hold_ns())), now);
-        delivered_tx = std::max(delivered_tx, c->tx_ns);
+        if (latest && c->state != ChunkState::kPending) delivered_tx = std::max(delivered_tx, c->tx_ns);
       }
     }
     auto ack_chunk = [&](OutMessage& m, uint32_t k) {

@@ -34,6 +34,7 @@ bool TransportOptions::IsValid(std::string* why) const {
     return fail("link_rate_bytes_per_s must be >= 0");
   if (link_rate_bytes_per_s > 0 && link_rate_bytes_per_s < 1000)
     return fail("link_rate_bytes_per_s must be 0 (no pacing) or >= 1000");
+  if (!adaptive.IsValid(&sub)) return fail(sub);
   if (chunk_bytes < 256 || chunk_bytes > (1u << 20)) return fail("chunk_bytes must be in [256, 1 MiB]");
   if (max_frame_body_bytes < chunk_bytes + 512)
     return fail("max_frame_body_bytes must exceed chunk_bytes by >= 512");
@@ -132,7 +133,8 @@ bool TransportCore::SendBody(Link& l, bool handshake, const std::string& body, u
   if (!driver_->Send(l.peer, std::move(frame))) return false;
   ++l.frames_sent;
   l.frame_bytes_sent += n;
-  if (options_.link_rate_bytes_per_s > 0) l.pace_tokens -= static_cast<double>(n);
+  if (PaceRate(l) > 0) l.pace_tokens -= static_cast<double>(n);
+  l.rate_control.OnSent(n);
   if (topic_id != 0) {
     TopicLinkStats& ts = l.topic_stats[topic_id];
     ++ts.frames_sent;
@@ -154,6 +156,8 @@ void TransportCore::SendHeartbeat(Link& l, int64_t now) {
   wire::LinkMessage msg;
   wire::Heartbeat* hb = msg.mutable_heartbeat();
   hb->set_sent_time_ns(now);
+  hb->set_incoming_queue_delay_ns(static_cast<uint64_t>(SecondsToNs(l.rate_control.incoming_queue_delay_s())));
+  hb->set_frame_bytes_received(l.frame_bytes_received);
   for (const LinkStateAd& ad :
        router_.Advertisements(incarnation_, now, SecondsToNs(options_.route_timeout_s))) {
     wire::LinkStateEntry* e = hb->add_link_state();
@@ -180,8 +184,13 @@ bool TransportCore::BudgetAllows(Link& l, uint32_t topic_id, size_t bytes, int64
   return true;
 }
 
+double TransportCore::PaceRate(const Link& l) const {
+  if (options_.link_rate_bytes_per_s > 0) return options_.link_rate_bytes_per_s;
+  return options_.adaptive_pacing ? l.rate_control.rate() : 0.0;
+}
+
 bool TransportCore::PaceAllows(Link& l, size_t bytes, int64_t now) {
-  const double rate = options_.link_rate_bytes_per_s;
+  const double rate = PaceRate(l);
   if (rate <= 0) return true;
   const double burst = std::max(rate * 0.02, 2.0 * static_cast<double>(options_.chunk_bytes + 256));
   if (l.pace_ns < 0) l.pace_tokens = burst;
@@ -251,6 +260,7 @@ void TransportCore::LinkDown(Link& l, int64_t now) {
   if (!l.authenticated) return;
   l.authenticated = false;
   ++l.downs;
+  l.rate_control.Reset();
   Event(PeerEvent::Kind::kLinkDown, l.peer, now);
   l.control.clear();
   for (auto& q : l.queues) {

@@ -307,5 +307,54 @@ TEST(MemoryTransport, PrioritiesKeepSmallMessagesFastOnACappedLink) {
   EXPECT_GT(equal, 4 * prioritized);
 }
 
+
+// A capped link of unknown capacity with more unreliable traffic than it carries (plus bulk
+// reliable traffic): without pacing the bottleneck queue grows without bound and delays the
+// high-priority topic with it; adaptive pacing (link_rate.h) keeps the queue short and lets the
+// priorities decide (simulated time, deterministic).
+struct CappedRun {
+  double mean_delay_s = 0, max_queue_delay_s = 0;
+  int delivered = 0;
+  uint64_t frame_bytes_sent = 0;
+};
+CappedRun RunCappedLink(bool adaptive) {
+  Team team(2, [adaptive](TransportOptions& o) {
+    o.faults.bandwidth_bytes_per_s = 14000;
+    o.adaptive_pacing = adaptive;
+  });
+  CappedRun r;
+  double sum = 0;
+  EXPECT_TRUE(team.robots[0]->Subscribe("pose", [&](const Message& m) {
+    sum += NsToSeconds(m.received_time_ns - m.sent_time_ns);
+    ++r.delivered;
+  }).ok());
+  team.RunFor(1.0);
+  for (int step = 0; step < 8000; ++step) {  // 40 s
+    if (step % 25 == 0) team.Publish(1, 0, "keyframe", 6000);  // 48 kB/s reliable, priority 1
+    if (step % 13 == 0) team.Publish(1, 0, "latest", 1200);    // 18 kB/s unreliable
+    if (step % 40 == 0) team.Publish(1, 0, "pose", 200);       // priority 6
+    team.Step();
+    if (step >= 4000)  // the second half: after the start-up transient
+      for (const LinkStats& l : team.robots[1]->Stats().links)
+        r.max_queue_delay_s = std::max(r.max_queue_delay_s, l.link_queue_delay_s);
+  }
+  for (const LinkStats& l : team.robots[1]->Stats().links) r.frame_bytes_sent = l.frame_bytes_sent;
+  r.mean_delay_s = sum / std::max(1, r.delivered);
+  return r;
+}
+
+TEST(MemoryTransport, AdaptivePacingKeepsPrioritiesWorkingOnAnOverloadedLink) {
+  const CappedRun off = RunCappedLink(false);
+  const CappedRun on = RunCappedLink(true);
+  RecordProperty("mean_delay_off_s", std::to_string(off.mean_delay_s));
+  RecordProperty("mean_delay_on_s", std::to_string(on.mean_delay_s));
+  EXPECT_GT(off.mean_delay_s, 5.0);  // the unbounded queue
+  EXPECT_LT(on.mean_delay_s, 0.25 * off.mean_delay_s);
+  EXPECT_GE(on.delivered, 195);
+  // In the second half the queue stays short, and the link is still used (> 70% of the cap).
+  EXPECT_LT(on.max_queue_delay_s, 1.0);
+  EXPECT_GT(static_cast<double>(on.frame_bytes_sent) / 41.0, 0.7 * 14000);
+}
+
 }  // namespace
 }  // namespace chorus::comms

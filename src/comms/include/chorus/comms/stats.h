@@ -47,6 +47,9 @@ struct LinkStats {
   double rtt_ms = 0.0;           // ENet's round-trip time of its pings (memory: 0)
   uint64_t queue_frames = 0, queue_bytes = 0;  // waiting in our priority queues
   uint64_t driver_queued_bytes = 0;            // handed to the driver, not yet on the socket
+  double pace_rate_bytes_per_s = 0.0;  // configured or adaptive pacing now (0 = none)
+  double link_queue_delay_s = 0.0;     // how long our frames queue to the peer (its report)
+  uint64_t pace_decreases = 0;         // adaptive pacing's rate cuts
   std::map<std::string, TopicLinkStats> topics;
 };
 

@@ -49,6 +49,7 @@
 #include "chorus/comms/auth.h"
 #include "chorus/comms/clock.h"
 #include "chorus/comms/faults.h"
+#include "chorus/comms/link_rate.h"
 #include "chorus/comms/path_control.h"
 #include "chorus/comms/roster.h"
 #include "chorus/comms/scenario.h"
@@ -88,8 +89,13 @@ struct TransportOptions {
   // priority queues stop feeding it.
   size_t link_window_bytes = 64 << 10;
   // Optional pacing of everything a link sends (token bucket, bytes/s; 0 = none): use it when
-  // the radio's capacity is known. Without it the congestion windows find the capacity.
+  // the radio's capacity is known; it overrides adaptive_pacing.
   double link_rate_bytes_per_s = 0.0;
+  // Without a configured rate: pace every link adaptively from the one-way queueing delay its
+  // peer reports (link_rate.h), so that unreliable traffic cannot fill a bottleneck of unknown
+  // capacity. Off: only the reliable streams' congestion windows react to a queue.
+  bool adaptive_pacing = true;
+  LinkRateOptions adaptive;
   // Receiver: reliable chunks further ahead than this (bytes) of the delivered one are dropped.
   size_t reorder_buffer_bytes = 8 << 20;
   // Bytes of relayed frames queued per outgoing link beyond which relays drop (lowest first).
