@@ -270,11 +270,16 @@ int main(int argc, char** argv) {
        {frontend::CoarseInformation::kCrossingStep, frontend::CoarseInformation::kChain}) {
     std::fprintf(stderr, "model %s\n", frontend::ToString(mode));
     const Row r = Run(w, mode);
+    char alias[32];
+    if (aliasing < 0)
+      std::snprintf(alias, sizeof(alias), "preset's");
+    else
+      std::snprintf(alias, sizeof(alias), "%.2f", aliasing);
     std::printf(
-        "| %d x %.0f m, seed %llu | %s | %zu | %zu | %zu | %zu | %zu | %zu | %.3f%s | %zu | "
-        "%.1f | %.1f | %.1f |\n",
-        robots, path_m, static_cast<unsigned long long>(seed), frontend::ToString(mode), r.nodes,
-        r.verified, r.mapped, r.mapped_true, r.kept, r.kept_true, r.ate_m,
+        "| %d x %.0f m, seed %llu, aliasing %s | %s | %zu | %zu | %zu | %zu | %zu | %zu | %.3f%s | "
+        "%zu | %.1f | %.1f | %.1f |\n",
+        robots, path_m, static_cast<unsigned long long>(seed), alias, frontend::ToString(mode),
+        r.nodes, r.verified, r.mapped, r.mapped_true, r.kept, r.kept_true, r.ate_m,
         r.all_in_global ? "" : " (not all in the global frame)", r.chi2_lcs, r.lc_chi2_mean,
         r.lc_chi2_median, r.odom_chi2_mean);
     std::fflush(stdout);

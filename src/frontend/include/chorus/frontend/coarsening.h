@@ -42,7 +42,9 @@ enum class CoarseInformation {
   kChain,
   // The previous model, kept only to measure what kChain changes: the odometry edge carries the
   // information of the one keyframe step that crosses into the new node, the offsets inside a
-  // node are exact (far too confident: the chi2 of true loop closures is ~20x its dof).
+  // node are exact. Far too confident: on the base station test's mission the true loop
+  // closures' mean chi2 at the optimum is ~57 at 6 dof and GNC keeps 134 of 309 true ones
+  // (kChain: 2.3, 305; docs/benchmarks/robot.md "Coarse odometry information").
   kCrossingStep,
 };
 const char* ToString(CoarseInformation c);
