@@ -34,7 +34,8 @@ names = {'team': 'full connectivity', 'random': 'Random disconnections + 45% los
          'kill': 'robot 1 kill -9 at 4 s wall, restart 1.5 s later',
          'cap_priorities': f'link cap {cap} B/s, priority scheme',
          'cap_equal': f'link cap {cap} B/s, equal priorities',
-         'cap_no_frontend': f'link cap {cap} B/s, front-end off'}
+         'cap_no_frontend': f'link cap {cap} B/s, front-end off',
+         'cap_paced': f'link cap {cap} B/s, priority scheme, paced at {pace} B/s'}
 for (g, n, p), rs in groups.items():
     restored = (f"{med(rs, 'restored_keyframes'):.0f} / {med(rs, 'restored_lcs'):.0f}"
                 if g == 'kill' else '-')
@@ -53,30 +54,26 @@ out += ['', 'Most verified loop closures are outliers: the simulated tunnels rep
         '(consistent relative poses ~18 m off), as the paper\'s Table I shows for its tunnels.',
         '', '#### Bytes per link per module, link capped below the front-end demand', '',
         f'Two robots; the cap ({cap} B/s on every incoming link, `comms: {{bandwidth_bytes_per_s: '
-        f'{cap}, link_rate_bytes_per_s: {pace}}}`) is half of the front-end\'s bytes on the busiest '
-        'link of the uncapped 2-robot run divided by its wall time; every sender paces each link '
-        f'at {pace} B/s (90% of the cap), so the bottleneck queue stays empty and the sender\'s '
-        'priority queue decides what goes next. Back-end delay = publish -> delivery of the "backend" '
-        'topic\'s messages (comms receive statistics, all links, mean weighted by messages and '
-        'max). "Equal priorities" = `priorities: {equal: true}` (the back-end at the keyframe '
-        'topic\'s priority 1); "front-end off" = `frontend: {intra_robot: false, inter_robot: '
-        'false}` (no loop closures, so the back-end has less to do: compare its bytes). '
-        'Without the pacing (the congestion windows alone), the same capped run did not finish: '
-        'the unreliable BoW traffic and the reliable streams together kept the 512 kB bottleneck '
-        'queue full, so RTTs reached 36 s and 2/3 of the datagrams were tail-dropped (scratch run, '
-        'commit 3ef0ce1, killed after 190 mission s); the capacity then has to be configured. '
-        'In-process (memory transport, 14 kB/s cap, 48 kB/s of reliable keyframes offered, '
-        'a scratch test, not kept) the windows alone keep a priority-6 '
-        'topic at 0.64 s mean delay, but 18 kB/s of unreliable frames on top (not windowed) fill '
-        'the queue, the reliable chunks time out and are resent at ~160 kB/s, and the delay '
-        'becomes 16.6 s: unreliable traffic needs the link pacing.', '',
+        f'{cap}}}`) is half of the front-end\'s bytes on the busiest link of the uncapped 2-robot '
+        'run divided by its wall time. The senders do not know the cap: the transport paces every '
+        'link adaptively (`comms/link_rate.h`: one-way queueing delay from heartbeats, rate cut '
+        'to the delivery rate), so the bottleneck queue stays short and the sender\'s priority '
+        'queue decides what goes next. The last row configures the pacing instead '
+        f'(`link_rate_bytes_per_s: {pace}`, 90% of the cap). Back-end delay = publish -> delivery '
+        'of the "backend" topic\'s messages (comms receive statistics, all links, mean weighted by '
+        'messages and max). "Equal priorities" = `priorities: {equal: true}` (the back-end at the '
+        'keyframe topic\'s priority 1); "front-end off" = `frontend: {intra_robot: false, '
+        'inter_robot: false}` (no loop closures, so the back-end has less to do: compare its '
+        'bytes). Before adaptive pacing (commit 3ef0ce1) the capped priority-scheme run did not '
+        'finish: unreliable BoW frames and the reliable streams kept the 512 kB bottleneck queue '
+        'full, RTTs reached 36 s and over two thirds of the datagrams were tail-dropped.', '',
         '| case | runs | front-end kB (busiest link) | back-end kB (busiest link) | robot kB '
         '(busiest link) | front-end kB all links | back-end kB all links | back-end messages '
         'received | back-end delay avg s | back-end delay max s | round duration max s | '
         'loop closures | wall s |',
         '| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |']
 for (g, n, p), rs in groups.items():
-    if g not in ('team', 'cap_priorities', 'cap_equal', 'cap_no_frontend') or n != 2:
+    if g not in ('team', 'cap_priorities', 'cap_equal', 'cap_no_frontend', 'cap_paced') or n != 2:
         continue
     bl = lambda k: statistics.median(r['busiest_link'].get(k, 0) / 1e3 for r in rs)
     label = 'uncapped (full connectivity)' if g == 'team' else names[g]
