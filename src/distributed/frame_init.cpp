@@ -1,78 +1,17 @@
 #include "frame_init.h"
 
-#include <Eigen/Geometry>
-#include <algorithm>
-#include <cmath>
-
 #include "chorus/solver/frame_candidate.h"
+#include "chorus/solver/frame_consensus.h"
 #include "chorus/solver/pose_averaging.h"
 
 namespace chorus::distributed {
 namespace {
 
+// What stage 1 needs of a candidate besides its consensus fields (kept in a parallel vector).
 struct Candidate {
   size_t measurement = 0;
   GlobalPoseId mine, other;
-  Pose3 T_world_local;
-  Matrix6d information;
-  Pose3 T_local_mine;
-  double path_length_m = 0.0;  // own odometry path length up to `mine`
-  int64_t pose_index = 0;      // of `mine` along the trajectory
 };
-
-// The pairwise rule of frame_consensus.h (LargestConsistentSet), for candidates j and k: k's
-// frame maps j's own pose to where j's frame does, within 3 sigma of the drift over the path
-// between their poses plus the distance between the two places.
-bool Agree(const Candidate& k, const Candidate& j, const FrameDriftModel& drift) {
-  const Pose3 a = k.T_world_local * j.T_local_mine, b = j.T_world_local * j.T_local_mine;
-  const double place = (b.t - (k.T_world_local * k.T_local_mine).t).norm();
-  const double ds = std::abs(j.path_length_m - k.path_length_m) + place;
-  const double dt = (a.t - b.t).norm();
-  const double dr = Eigen::AngleAxisd(a.q.inverse() * b.q).angle();
-  return dt <= 3.0 * drift.SigmaTranslation(ds, ds) && dr <= 3.0 * drift.SigmaRotation(ds);
-}
-
-// Members at least min_separation_poses poses and min_separation_m metres apart along the own
-// trajectory, counted greedily over their order.
-size_t Independent(const std::vector<size_t>& set, const std::vector<Candidate>& c,
-                   const FrameInitOptions& o) {
-  std::vector<std::pair<int64_t, double>> s;
-  s.reserve(set.size());
-  for (size_t k : set) s.emplace_back(c[k].pose_index, c[k].path_length_m);
-  std::sort(s.begin(), s.end());
-  size_t count = 0;
-  std::pair<int64_t, double> last{0, 0.0};
-  for (const auto& v : s)
-    if (count == 0 || (v.first - last.first >= o.min_separation_poses &&
-                       std::abs(v.second - last.second) >= o.min_separation_m)) {
-      ++count;
-      last = v;
-    }
-  return count;
-}
-
-struct Hypothesis {
-  std::vector<size_t> members;
-  size_t independent = 0;
-  bool Beats(const Hypothesis& h) const {
-    return independent > h.independent ||
-           (independent == h.independent && members.size() > h.members.size());
-  }
-};
-
-Result<Pose3> LeastSquaresFrame(const std::vector<Candidate>& c, const std::vector<size_t>& set,
-                                const PoseAveragingOptions& averaging) {
-  std::vector<Pose3> T;
-  std::vector<Matrix6d> w;
-  for (size_t k : set) {
-    T.push_back(c[k].T_world_local);
-    w.push_back(c[k].information);
-  }
-  PoseAveragingOptions ls = averaging;
-  ls.kernel = RobustKernel::kNone;
-  CHORUS_ASSIGN_OR_RETURN(PoseAverage avg, AveragePoses(T, w, ls));
-  return avg.T;
-}
 
 std::string Count(size_t inliers, size_t independent) {
   return std::to_string(inliers) + " (" + std::to_string(independent) + " independent)";
@@ -85,16 +24,14 @@ FrameDriftModel Drift(const FrameInitOptions& o) {
           o.rotation_drift_rad_per_m};
 }
 
-const char* ToString(FrameAcceptance a) {
-  switch (a) {
-    case FrameAcceptance::kRejected:
-      return "rejected";
-    case FrameAcceptance::kIndependent:
-      return "independent";
-    case FrameAcceptance::kSingleRevisit:
-      return "single_revisit";
-  }
-  return "?";
+FrameHypothesisRules Rules(const FrameInitOptions& o) {
+  FrameHypothesisRules r;
+  r.min_inliers = o.min_inliers;
+  r.min_separation_poses = o.min_separation_poses;
+  r.min_separation_m = o.min_separation_m;
+  r.single_revisit_min_inliers = o.single_revisit_min_inliers;
+  r.single_revisit_max_competitor_ratio = o.single_revisit_max_competitor_ratio;
+  return r;
 }
 
 Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
@@ -130,6 +67,7 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
   }
   const FrameDriftModel drift = Drift(options);
   std::vector<Candidate> c;
+  std::vector<ConsensusCandidate> consensus;  // parallel to c
   for (size_t k = 0; k < graph.measurements.size(); ++k) {
     const Measurement& m = graph.measurements[k];
     if (!m.IsInterRobot()) continue;
@@ -144,18 +82,20 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
     cand.measurement = k;
     cand.mine = mine;
     cand.other = other;
-    cand.T_local_mine = *local(mine);
-    cand.T_world_local = FrameCandidate(m, mine_is_from, it->second, cand.T_local_mine);
-    cand.path_length_m = path_length[mine];
-    cand.pose_index = order[mine];
+    ConsensusCandidate cc;
+    cc.T_local_mine = *local(mine);
+    cc.T_world_local = FrameCandidate(m, mine_is_from, it->second, cc.T_local_mine);
+    cc.path_length_m = path_length[mine];
+    cc.pose_index = order[mine];
     auto other_odometry = neighbor_odometry.find(other);
     const double s_other =
         other_odometry == neighbor_odometry.end() ? 0.0 : other_odometry->second.path_length_m;
-    if (!FrameCandidateInformation(m, mine_is_from, it->second, cand.T_local_mine,
-                                   cand.path_length_m + s_other, drift, cand.T_world_local,
-                                   &cand.information))
+    if (!FrameCandidateInformation(m, mine_is_from, it->second, cc.T_local_mine,
+                                   cc.path_length_m + s_other, drift, cc.T_world_local,
+                                   &cc.information))
       continue;
-    c.push_back(std::move(cand));
+    c.push_back(cand);
+    consensus.push_back(cc);
   }
   FrameEstimate out;
   out.candidates = c.size();
@@ -163,11 +103,12 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
     out.message = "no inter-robot loop closure with a robot in the global frame";
     return out;
   }
-  Hypothesis best;
+  const FrameHypothesisRules rules = Rules(options);
+  FrameHypothesis best;
   if (options.method == FrameInitMethod::kAveraging) {
     std::vector<Pose3> T;
     std::vector<Matrix6d> w;
-    for (const Candidate& k : c) {
+    for (const ConsensusCandidate& k : consensus) {
       T.push_back(k.T_world_local);
       w.push_back(k.information);
     }
@@ -175,47 +116,21 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
     best.members = avg.inliers;
     best.independent = best.members.size();
     out.T_world_local = avg.T;
+    out.acceptance = AcceptFrame(best.members.size(), best.independent, 0, rules, false);
   } else {
-    // Every candidate seeds a hypothesis: the candidates that agree with it.
-    std::vector<Hypothesis> h(c.size());
-    for (size_t k = 0; k < c.size(); ++k) {
-      for (size_t j = 0; j < c.size(); ++j)
-        if (j == k || Agree(c[k], c[j], drift)) h[k].members.push_back(j);
-      h[k].independent = Independent(h[k].members, c, options);
-      if (k == 0 || h[k].Beats(best)) best = h[k];
-    }
-    CHORUS_ASSIGN_OR_RETURN(out.T_world_local,
-                            LeastSquaresFrame(c, best.members, options.averaging));
-    // The strongest competitor: a hypothesis whose seed the best frame does not explain and
-    // that shares at most half its members with the best (not the same evidence seen from a
-    // slightly different frame).
-    Candidate frame_of_best = c[best.members.front()];
-    frame_of_best.T_world_local = out.T_world_local;
-    std::vector<bool> in_best(c.size(), false);
-    for (size_t k : best.members) in_best[k] = true;
-    Hypothesis competitor;
-    for (size_t k = 0; k < c.size(); ++k) {
-      if (Agree(frame_of_best, c[k], drift)) continue;
-      size_t shared = 0;
-      for (size_t j : h[k].members) shared += in_best[j];
-      if (2 * shared > h[k].members.size()) continue;
-      if (h[k].Beats(competitor)) competitor = h[k];
-    }
-    out.competitor_inliers = competitor.members.size();
-    out.competitor_independent = competitor.independent;
+    // The hypotheses and their rules (solver/frame_consensus.h, shared with the centralized
+    // robust initialization).
+    CHORUS_ASSIGN_OR_RETURN(FrameConsensus fc,
+                            EvaluateFrameHypotheses(consensus, drift, rules, options.averaging));
+    best = std::move(fc.best);
+    out.T_world_local = fc.T_world_local;
+    out.competitor_inliers = fc.competitor.members.size();
+    out.competitor_independent = fc.competitor.independent;
+    out.acceptance = fc.acceptance;
   }
   out.inliers = best.members.size();
   out.independent = best.independent;
   for (size_t k : best.members) out.support_robots.insert(c[k].other.robot);
-  if (int(out.independent) >= options.min_inliers) {
-    out.acceptance = FrameAcceptance::kIndependent;
-  } else if (options.method == FrameInitMethod::kConsensus &&
-             options.single_revisit_min_inliers > 0 &&
-             int(out.inliers) >= options.single_revisit_min_inliers &&
-             double(out.competitor_inliers) <=
-                 options.single_revisit_max_competitor_ratio * double(out.inliers)) {
-    out.acceptance = FrameAcceptance::kSingleRevisit;
-  }
   out.accepted = out.acceptance != FrameAcceptance::kRejected;
   if (out.acceptance == FrameAcceptance::kSingleRevisit) {
     out.critical_robots = out.support_robots;
@@ -224,7 +139,7 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
       std::vector<size_t> without;
       for (size_t k : best.members)
         if (c[k].other.robot != r) without.push_back(k);
-      if (int(Independent(without, c, options)) < options.min_inliers)
+      if (int(IndependentCount(without, consensus, rules)) < options.min_inliers)
         out.critical_robots.insert(r);
     }
   }
@@ -243,17 +158,17 @@ Result<FrameEstimate> EstimateFrame(RobotId self, const PoseGraph& graph,
   if (context.current && out.accepted) {
     // Re-check: the frame the current estimate implies at each candidate's own pose seeds a
     // hypothesis like the candidates do; the current frame's support is the best of those.
-    Hypothesis current;
+    FrameHypothesis current;
     for (size_t k = 0; k < c.size(); ++k) {
       auto own = context.current->find(c[k].mine);
       if (own == context.current->end())
         return NotFound("frame re-check: no current estimate of " + c[k].mine.ToString());
-      Candidate seed = c[k];
-      seed.T_world_local = own->second * c[k].T_local_mine.Inverse();
-      Hypothesis h;
+      ConsensusCandidate seed = consensus[k];
+      seed.T_world_local = own->second * seed.T_local_mine.Inverse();
+      FrameHypothesis h;
       for (size_t j = 0; j < c.size(); ++j)
-        if (Agree(seed, c[j], drift)) h.members.push_back(j);
-      h.independent = Independent(h.members, c, options);
+        if (CandidatesAgree(seed, consensus[j], drift)) h.members.push_back(j);
+      h.independent = IndependentCount(h.members, consensus, rules);
       if (h.Beats(current)) current = std::move(h);
     }
     std::vector<bool> in_best(c.size(), false);

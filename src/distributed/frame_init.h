@@ -17,13 +17,12 @@ namespace chorus::distributed {
 // The drift model of the options (stage 1 and the drift gate of stage 2).
 FrameDriftModel Drift(const FrameInitOptions& options);
 
-// How a frame was (or would be) accepted.
-enum class FrameAcceptance {
-  kRejected,       // not enough evidence
-  kIndependent,    // >= min_inliers independent members (the paper's rule)
-  kSingleRevisit,  // one strong revisit that no competing hypothesis comes close to
-};
-const char* ToString(FrameAcceptance a);  // "rejected", "independent", "single_revisit"
+// The hypothesis rules of the options (solver/frame_consensus.h; the centralized robust
+// initialization gets the same through CentralizedEquivalent).
+FrameHypothesisRules Rules(const FrameInitOptions& options);
+
+// How a frame was (or would be) accepted (ToString in solver/frame_consensus.h).
+using chorus::FrameAcceptance;
 
 struct FrameEstimate {
   bool accepted = false;  // acceptance != kRejected

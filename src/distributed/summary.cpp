@@ -86,6 +86,12 @@ SolverOptions CentralizedEquivalent(const BackendOptions& b) {
   so.robust_init.alignment = b.frame_init.method;
   so.robust_init.min_inliers = b.frame_init.min_inliers;
   so.robust_init.min_separation_poses = b.frame_init.min_separation_poses;
+  so.robust_init.min_separation_m = b.frame_init.min_separation_m;
+  so.robust_init.single_revisit_min_inliers = b.frame_init.single_revisit_min_inliers;
+  so.robust_init.single_revisit_max_competitor_ratio =
+      b.frame_init.single_revisit_max_competitor_ratio;
+  // Stage 1's re-checks (frame_init.recheck, realign_margin) have no counterpart: the
+  // centralized solve sees the final graph once.
   so.robust_init.translation_floor_m = b.frame_init.translation_floor_m;
   so.robust_init.translation_drift = b.frame_init.translation_drift;
   so.robust_init.rotation_floor_rad = b.frame_init.rotation_floor_rad;

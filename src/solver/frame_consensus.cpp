@@ -4,67 +4,103 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 namespace chorus {
-namespace {
 
-bool Consistent(const Pose3& T_k, const Pose3& T_j, const Pose3& pose_j, double ds,
-                const FrameDriftModel& drift) {
-  const double sigma_r = drift.SigmaRotation(ds);
-  const double sigma_t = drift.SigmaTranslation(ds, ds);
-  const Pose3 a = T_k * pose_j, b = T_j * pose_j;
-  const double dt = (a.t - b.t).norm();
-  const double dr = Eigen::AngleAxisd(a.q.inverse() * b.q).angle();
-  return dt <= 3.0 * sigma_t && dr <= 3.0 * sigma_r;
-}
-
-}  // namespace
-
-size_t IndependentCount(const std::vector<size_t>& set, const std::vector<int64_t>& pose_index,
-                        int min_separation_poses) {
-  std::vector<int64_t> s;
+size_t IndependentCount(const std::vector<size_t>& set, const std::vector<ConsensusCandidate>& c,
+                        const FrameHypothesisRules& rules) {
+  std::vector<std::pair<int64_t, double>> s;
   s.reserve(set.size());
-  for (size_t k : set) s.push_back(pose_index[k]);
+  for (size_t k : set) s.emplace_back(c[k].pose_index, c[k].path_length_m);
   std::sort(s.begin(), s.end());
   size_t count = 0;
-  int64_t last = 0;
-  for (int64_t v : s)
-    if (count == 0 || v - last >= min_separation_poses) {
+  std::pair<int64_t, double> last{0, 0.0};
+  for (const auto& v : s)
+    if (count == 0 || (v.first - last.first >= rules.min_separation_poses &&
+                       std::abs(v.second - last.second) >= rules.min_separation_m)) {
       ++count;
       last = v;
     }
   return count;
 }
 
-std::vector<size_t> LargestConsistentSet(const std::vector<ConsensusCandidate>& c,
-                                         const FrameDriftModel& drift, int min_separation_poses) {
-  const size_t n = c.size();
-  std::vector<int64_t> pose_index(n);
-  for (size_t k = 0; k < n; ++k) pose_index[k] = c[k].pose_index;
-  std::vector<size_t> best;
-  size_t best_independent = 0;
-  for (size_t k = 0; k < n; ++k) {
-    std::vector<size_t> support;
-    for (size_t j = 0; j < n; ++j) {
-      if (j == k) {
-        support.push_back(j);
-        continue;
-      }
-      const double place = ((c[j].T_world_local * c[j].T_local_mine).t -
-                            (c[k].T_world_local * c[k].T_local_mine).t)
-                               .norm();
-      const double ds = std::abs(c[j].path_length_m - c[k].path_length_m) + place;
-      if (Consistent(c[k].T_world_local, c[j].T_world_local, c[j].T_local_mine, ds, drift))
-        support.push_back(j);
-    }
-    const size_t independent = IndependentCount(support, pose_index, min_separation_poses);
-    if (independent > best_independent ||
-        (independent == best_independent && support.size() > best.size())) {
-      best_independent = independent;
-      best = std::move(support);
-    }
+bool CandidatesAgree(const ConsensusCandidate& k, const ConsensusCandidate& j,
+                     const FrameDriftModel& drift) {
+  const Pose3 a = k.T_world_local * j.T_local_mine, b = j.T_world_local * j.T_local_mine;
+  const double place = (b.t - (k.T_world_local * k.T_local_mine).t).norm();
+  const double ds = std::abs(j.path_length_m - k.path_length_m) + place;
+  const double dt = (a.t - b.t).norm();
+  const double dr = Eigen::AngleAxisd(a.q.inverse() * b.q).angle();
+  return dt <= 3.0 * drift.SigmaTranslation(ds, ds) && dr <= 3.0 * drift.SigmaRotation(ds);
+}
+
+const char* ToString(FrameAcceptance a) {
+  switch (a) {
+    case FrameAcceptance::kRejected:
+      return "rejected";
+    case FrameAcceptance::kIndependent:
+      return "independent";
+    case FrameAcceptance::kSingleRevisit:
+      return "single_revisit";
   }
-  return best;
+  return "?";
+}
+
+FrameAcceptance AcceptFrame(size_t inliers, size_t independent, size_t competitor_inliers,
+                            const FrameHypothesisRules& rules, bool single_revisit) {
+  if (independent >= size_t(std::max(rules.min_inliers, 0))) return FrameAcceptance::kIndependent;
+  if (single_revisit && rules.single_revisit_min_inliers > 0 &&
+      inliers >= size_t(rules.single_revisit_min_inliers) &&
+      double(competitor_inliers) <= rules.single_revisit_max_competitor_ratio * double(inliers))
+    return FrameAcceptance::kSingleRevisit;
+  return FrameAcceptance::kRejected;
+}
+
+Result<FrameConsensus> EvaluateFrameHypotheses(const std::vector<ConsensusCandidate>& c,
+                                               const FrameDriftModel& drift,
+                                               const FrameHypothesisRules& rules,
+                                               const PoseAveragingOptions& averaging) {
+  if (c.empty()) return InvalidArgument("frame hypotheses: no candidates");
+  FrameConsensus out;
+  out.seeded.resize(c.size());
+  size_t best = 0;
+  for (size_t k = 0; k < c.size(); ++k) {
+    FrameHypothesis& h = out.seeded[k];
+    for (size_t j = 0; j < c.size(); ++j)
+      if (j == k || CandidatesAgree(c[k], c[j], drift)) h.members.push_back(j);
+    h.independent = IndependentCount(h.members, c, rules);
+    if (h.Beats(out.seeded[best])) best = k;
+  }
+  out.best = out.seeded[best];
+  std::vector<Pose3> T;
+  std::vector<Matrix6d> w;
+  for (size_t k : out.best.members) {
+    T.push_back(c[k].T_world_local);
+    w.push_back(c[k].information);
+  }
+  PoseAveragingOptions ls = averaging;
+  ls.kernel = RobustKernel::kNone;
+  auto avg = AveragePoses(T, w, ls);
+  if (!avg.ok())
+    return Status(avg.status().code(),
+                  "frame hypotheses: averaging the best hypothesis (seeded by candidate " +
+                      std::to_string(best) + "): " + avg.status().message());
+  out.T_world_local = avg->T;
+  ConsensusCandidate frame_of_best = c[out.best.members.front()];
+  frame_of_best.T_world_local = out.T_world_local;
+  std::vector<bool> in_best(c.size(), false);
+  for (size_t k : out.best.members) in_best[k] = true;
+  for (size_t k = 0; k < c.size(); ++k) {
+    if (CandidatesAgree(frame_of_best, c[k], drift)) continue;
+    size_t shared = 0;
+    for (size_t j : out.seeded[k].members) shared += in_best[j];
+    if (2 * shared > out.seeded[k].members.size()) continue;
+    if (out.seeded[k].Beats(out.competitor)) out.competitor = out.seeded[k];
+  }
+  out.acceptance = AcceptFrame(out.best.members.size(), out.best.independent,
+                               out.competitor.members.size(), rules, true);
+  return out;
 }
 
 double DriftGateSquaredResidual(const Measurement& m, const Pose3& T_from, const Pose3& T_to,

@@ -99,7 +99,13 @@ bool GncOptions::IsValid(std::string* why) const {
 
 bool RobustInitOptions::IsValid(std::string* why) const {
   if (min_inliers < 1) return Fail(why, "robust_init.min_inliers must be >= 1");
-  if (min_separation_poses < 1) return Fail(why, "robust_init.min_separation_poses must be >= 1");
+  if (min_separation_poses < 0) return Fail(why, "robust_init.min_separation_poses must be >= 0");
+  if (!(min_separation_m >= 0.0) || !std::isfinite(min_separation_m))
+    return Fail(why, "robust_init.min_separation_m must be finite and >= 0");
+  if (single_revisit_min_inliers < 0)
+    return Fail(why, "robust_init.single_revisit_min_inliers must be >= 0");
+  if (!(single_revisit_max_competitor_ratio >= 0.0 && single_revisit_max_competitor_ratio <= 1.0))
+    return Fail(why, "robust_init.single_revisit_max_competitor_ratio must be in [0, 1]");
   if (!(noise_bound_probability > 0.0 && noise_bound_probability < 1.0))
     return Fail(why, "robust_init.noise_bound_probability must be in (0, 1)");
   if (!(gate_probability > 0.0 && gate_probability < 1.0))

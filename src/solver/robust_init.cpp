@@ -48,6 +48,16 @@ FrameDriftModel Drift(const RobustInitOptions& o) {
           o.rotation_drift_rad_per_m};
 }
 
+FrameHypothesisRules Rules(const RobustInitOptions& o) {
+  FrameHypothesisRules r;
+  r.min_inliers = o.min_inliers;
+  r.min_separation_poses = o.min_separation_poses;
+  r.min_separation_m = o.min_separation_m;
+  r.single_revisit_min_inliers = o.single_revisit_min_inliers;
+  r.single_revisit_max_competitor_ratio = o.single_revisit_max_competitor_ratio;
+  return r;
+}
+
 }  // namespace
 
 std::string RobustInitReport::Describe() const {
@@ -58,7 +68,8 @@ std::string RobustInitReport::Describe() const {
     os << "robot " << r.robot.value();
     if (i == 0) os << " (reference)";
     else if (r.aligned)
-      os << ": " << r.inliers << "/" << r.candidates << " (" << r.independent << " independent)";
+      os << ": " << r.inliers << "/" << r.candidates << " (" << r.independent << " independent"
+         << (r.acceptance == FrameAcceptance::kSingleRevisit ? ", single revisit)" : ")");
     else os << ": not aligned (" << r.inliers << "/" << r.candidates << ")";
   }
   return os.str();
@@ -79,7 +90,7 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
   const RobotId reference = graph->fixed.empty() ? robots.front() : graph->fixed.begin()->robot;
   // ...so its first pose keeps its value in the graph.
   T_world_local[reference] = graph->pose(graph->PosesOf(reference).front());
-  rep.robots.push_back({reference, 0, 0, true, 0});
+  rep.robots.push_back({reference, 0, 0, true, 0, FrameAcceptance::kRejected});
   if (graph->fixed.size() > 1)
     Log().debug("robust init: {} fixed poses; robot {} is the reference", graph->fixed.size(),
                 reference.value());
@@ -88,6 +99,7 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
   avg.kernel = options.alignment == FrameAlignment::kAveraging ? RobustKernel::kTls
                                                                  : RobustKernel::kNone;
   avg.noise_bound_probability = options.noise_bound_probability;
+  const FrameHypothesisRules rules = Rules(options);
   std::map<GlobalPoseId, int64_t> order;  // index of each pose along its robot's trajectory
   for (RobotId r : robots) {
     int64_t i = 0;
@@ -99,7 +111,8 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
   struct Estimate {
     PoseAverage average;
     size_t candidates = 0;
-    size_t support = 0;  // what ranks the robots and must reach min_inliers
+    size_t support = 0;     // independent inliers: what ranks the robots
+    FrameAcceptance acceptance = FrameAcceptance::kRejected;
   };
   auto estimate = [&](RobotId r, const std::map<RobotId, Pose3>& frames) -> Result<Estimate> {
     std::vector<Pose3> candidates;
@@ -124,41 +137,32 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
         continue;
       candidates.push_back(T0);
       information.push_back(info);
-      consensus.push_back({T0, T_local_mine, path_length.at(mine), order.at(mine)});
+      consensus.push_back({T0, T_local_mine, path_length.at(mine), order.at(mine), info});
     }
     if (candidates.empty()) return Estimate{};
-    PoseAverage a;
-    size_t support = 0;
-    if (options.alignment == FrameAlignment::kAveraging) {
-      CHORUS_ASSIGN_OR_RETURN(a, AveragePoses(candidates, information, avg));
-      support = a.inliers.size();
-    } else {
-      // The largest pairwise-consistent set, then the least-squares average of its members.
-      const std::vector<size_t> set =
-          LargestConsistentSet(consensus, Drift(options), options.min_separation_poses);
-      std::vector<Pose3> c;
-      std::vector<Matrix6d> w;
-      for (size_t k : set) {
-        c.push_back(candidates[k]);
-        w.push_back(information[k]);
-      }
-      std::vector<int64_t> index;
-      for (const ConsensusCandidate& cc : consensus) index.push_back(cc.pose_index);
-      CHORUS_ASSIGN_OR_RETURN(a, AveragePoses(c, w, avg));
-      a.inliers = set;
-      support = IndependentCount(set, index, options.min_separation_poses);
-    }
     Estimate e;
-    e.average = std::move(a);
     e.candidates = candidates.size();
-    e.support = support;
+    if (options.alignment == FrameAlignment::kAveraging) {
+      CHORUS_ASSIGN_OR_RETURN(e.average, AveragePoses(candidates, information, avg));
+      e.support = e.average.inliers.size();
+      e.acceptance = AcceptFrame(e.average.inliers.size(), e.support, 0, rules, false);
+    } else {
+      // The hypotheses and acceptance rules of the distributed back-end's stage 1.
+      CHORUS_ASSIGN_OR_RETURN(FrameConsensus fc,
+                              EvaluateFrameHypotheses(consensus, Drift(options), rules, avg));
+      e.average.T = fc.T_world_local;
+      e.average.inliers = fc.best.members;
+      e.support = fc.best.independent;
+      e.acceptance = fc.acceptance;
+    }
     return e;
   };
   auto accept = [&](RobotId r, const Estimate& e) {
     Pose3 T = e.average.T;
     if (graph->planar) T = Pose3::FromXYYaw(T.t.x(), T.t.y(), T.Yaw());
     T_world_local[r] = T;
-    rep.robots.push_back({r, e.candidates, e.average.inliers.size(), true, e.support});
+    rep.robots.push_back(
+        {r, e.candidates, e.average.inliers.size(), true, e.support, e.acceptance});
     rep.num_rejected_candidates += e.candidates - e.average.inliers.size();
     pending.erase(r);
   };
@@ -170,7 +174,7 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
     std::vector<std::pair<RobotId, Estimate>> ok;
     for (RobotId r : pending) {
       CHORUS_ASSIGN_OR_RETURN(Estimate e, estimate(r, frames));
-      if (e.candidates == 0 || static_cast<int>(e.support) < options.min_inliers) continue;
+      if (e.candidates == 0 || e.acceptance == FrameAcceptance::kRejected) continue;
       ok.emplace_back(r, std::move(e));
     }
     if (ok.empty()) break;
@@ -187,7 +191,7 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
     accept(ok[best].first, ok[best].second);
   }
   for (RobotId r : pending) {
-    rep.robots.push_back({r, 0, 0, false, 0});
+    rep.robots.push_back({r, 0, 0, false, 0, FrameAcceptance::kRejected});
     T_world_local[r] = graph->pose(graph->PosesOf(r).front());  // stays in its own frame
   }
   for (auto& [id, node] : graph->poses) node.T_world_body = T_world_local.at(id.robot) * local.at(id);

@@ -6,11 +6,12 @@
 // it is found as the distributed back-end's stage 1 finds it (the "initial reference frame
 // alignment" Kimera-Multi's centralized baseline shares with the distributed back-end): every
 // inter-robot loop closure between a robot and a robot already in the global frame gives one
-// candidate transform, and the largest pairwise-consistent set (frame_consensus.h; or, with
-// FrameAlignment::kAveraging, GNC-TLS pose averaging as in the paper) picks the ones that
-// agree. Robots are added greedily, each time the one with the most independent agreeing
-// candidates; the first robot is the
-// one holding a fixed pose (else the smallest robot id). Loop closures play no other part, so
+// candidate transform, and the hypotheses of frame_consensus.h (EvaluateFrameHypotheses: the
+// same code, rules and defaults as stage 1, so the same robots are accepted and left out; or,
+// with FrameAlignment::kAveraging, GNC-TLS pose averaging as in the paper) pick the ones that
+// agree. Robots are added in waves (AlignmentOrder); the first robot is the one holding a fixed
+// pose (else the smallest robot id). Stage 1's re-check of accepted frames has no counterpart:
+// this one-shot initialization already sees the final graph. Loop closures play no other part, so
 // outliers among them cannot bend the initial trajectories. Every loop closure is then tested
 // against the initial estimate with the same drift model (inter-robot: the drift of both robots
 // since their first poses; intra-robot: the drift along the path between the two poses).
@@ -20,6 +21,7 @@
 
 #include "chorus/common/status.h"
 #include "chorus/graph/pose_graph.h"
+#include "chorus/solver/frame_consensus.h"
 #include "chorus/solver/pose_graph_solver.h"
 
 namespace chorus::solver_internal {
@@ -32,6 +34,7 @@ struct RobustInitReport {
     size_t inliers = 0;
     bool aligned = false;  // false: left in its own odometry frame (too few inliers)
     size_t independent = 0;  // inliers at distinct places (FrameAlignment::kConsensus)
+    FrameAcceptance acceptance = FrameAcceptance::kRejected;  // the reference: kRejected
   };
   std::vector<Robot> robots;
   // Candidates the frame averaging rejected, over all robots aligned.

@@ -16,12 +16,27 @@ Matrix6d Info(double sigma_t, double sigma_r) {
   return I;
 }
 
+// Candidates at these pose indices, path length = index metres (frame and place irrelevant).
+std::vector<ConsensusCandidate> AtPoses(const std::vector<int64_t>& index) {
+  std::vector<ConsensusCandidate> c;
+  for (int64_t i : index) c.push_back({Pose3(), Pose3(), double(i), i});
+  return c;
+}
+
 TEST(FrameConsensus, IndependentCountSkipsNeighbouringPoses) {
-  const std::vector<int64_t> index = {0, 1, 2, 10, 11, 30};
-  EXPECT_EQ(IndependentCount({0, 1, 2, 3, 4, 5}, index, 5), 3u);
-  EXPECT_EQ(IndependentCount({0, 1, 2}, index, 5), 1u);
-  EXPECT_EQ(IndependentCount({0, 1, 2}, index, 1), 3u);
-  EXPECT_EQ(IndependentCount({}, index, 5), 0u);
+  const std::vector<ConsensusCandidate> c = AtPoses({0, 1, 2, 10, 11, 30});
+  FrameHypothesisRules poses;
+  poses.min_separation_m = 0.0;
+  EXPECT_EQ(IndependentCount({0, 1, 2, 3, 4, 5}, c, poses), 3u);
+  EXPECT_EQ(IndependentCount({0, 1, 2}, c, poses), 1u);
+  poses.min_separation_poses = 1;
+  EXPECT_EQ(IndependentCount({0, 1, 2}, c, poses), 3u);
+  EXPECT_EQ(IndependentCount({}, c, poses), 0u);
+  // Both parts: 5 poses *and* 10 m (here 1 m per pose): 0, 10, 30.
+  FrameHypothesisRules both;
+  EXPECT_EQ(IndependentCount({0, 1, 2, 3, 4, 5}, c, both), 3u);
+  both.min_separation_m = 12.0;  // 10 and 11 are too close in metres to 0: 0, 30
+  EXPECT_EQ(IndependentCount({0, 1, 2, 3, 4, 5}, c, both), 2u);
 }
 
 // Six true candidates at distinct places against a group of eight mutually consistent wrong
@@ -33,18 +48,49 @@ TEST(FrameConsensus, TrueCandidatesBeatAConsecutiveAliasingGroup) {
   std::vector<ConsensusCandidate> c;
   for (int k = 0; k < 6; ++k) {
     const Pose3 local = Pose3::FromXYYaw(10.0 * k, 0.0, 0.0);
-    c.push_back({PerturbPose(truth, rng, 0.05, 0.005), local, 10.0 * k, 10 * k});
+    c.push_back({PerturbPose(truth, rng, 0.05, 0.005), local, 10.0 * k, 10 * k, Info(0.1, 0.01)});
   }
   for (int k = 0; k < 8; ++k) {
     const Pose3 local = Pose3::FromXYYaw(100.0 + k, 0.0, 0.0);
-    c.push_back({PerturbPose(wrong, rng, 0.05, 0.005), local, 100.0 + k, 100 + k});
+    c.push_back({PerturbPose(wrong, rng, 0.05, 0.005), local, 100.0 + k, 100 + k, Info(0.1, 0.01)});
   }
-  const std::vector<size_t> set = LargestConsistentSet(c, FrameDriftModel{}, 5);
-  ASSERT_EQ(set.size(), 6u);
-  for (size_t k : set) EXPECT_LT(k, 6u);
+  FrameHypothesisRules rules;
+  rules.min_separation_m = 0.0;
+  auto fc = EvaluateFrameHypotheses(c, FrameDriftModel{}, rules);
+  ASSERT_TRUE(fc.ok()) << fc.status().ToString();
+  ASSERT_EQ(fc->best.members.size(), 6u);
+  for (size_t k : fc->best.members) EXPECT_LT(k, 6u);
+  EXPECT_EQ(fc->best.independent, 6u);
+  EXPECT_LT((fc->T_world_local.t - truth.t).norm(), 0.1);
+  EXPECT_EQ(fc->acceptance, FrameAcceptance::kIndependent);
+  // The aliasing group is the competitor (8 members, 2 independent at 5-pose spacing).
+  EXPECT_EQ(fc->competitor.members.size(), 8u);
+  EXPECT_EQ(fc->competitor.independent, 2u);
   // Counted by members only, the group would win.
-  const std::vector<size_t> by_members = LargestConsistentSet(c, FrameDriftModel{}, 1);
-  EXPECT_EQ(by_members.size(), 8u);
+  rules.min_separation_poses = 0;
+  auto by_members = EvaluateFrameHypotheses(c, FrameDriftModel{}, rules);
+  ASSERT_TRUE(by_members.ok());
+  EXPECT_EQ(by_members->best.members.size(), 8u);
+  EXPECT_LT((by_members->T_world_local.t - wrong.t).norm(), 0.1);
+}
+
+// The acceptance rules: independent members, else a single revisit without a close competitor.
+TEST(FrameConsensus, AcceptanceRules) {
+  const FrameHypothesisRules r;  // 3 independent; single revisit: >= 4 members, ratio 0.25
+  EXPECT_EQ(AcceptFrame(3, 3, 3, r, true), FrameAcceptance::kIndependent);
+  EXPECT_EQ(AcceptFrame(5, 1, 1, r, true), FrameAcceptance::kSingleRevisit);  // 1 <= 0.25 * 5
+  EXPECT_EQ(AcceptFrame(5, 1, 2, r, true), FrameAcceptance::kRejected);       // close rival
+  EXPECT_EQ(AcceptFrame(3, 1, 0, r, true), FrameAcceptance::kRejected);       // too few
+  EXPECT_EQ(AcceptFrame(5, 1, 0, r, false), FrameAcceptance::kRejected);      // kAveraging
+  FrameHypothesisRules off = r;
+  off.single_revisit_min_inliers = 0;
+  EXPECT_EQ(AcceptFrame(9, 1, 0, off, true), FrameAcceptance::kRejected);
+  EXPECT_STREQ(ToString(FrameAcceptance::kSingleRevisit), "single_revisit");
+}
+
+TEST(FrameConsensus, NoCandidatesIsAnError) {
+  auto fc = EvaluateFrameHypotheses({}, FrameDriftModel{}, FrameHypothesisRules{});
+  EXPECT_FALSE(fc.ok());
 }
 
 TEST(FrameConsensus, DriftGateSeparatesConsistentFromWrongLoopClosures) {

@@ -1,42 +1,108 @@
 #pragma once
-// Consensus over the candidate frame transforms of one robot, and the drift gate of loop
-// closures against an initial estimate. Shared by the centralized robust initialization
-// (InitMethod::kRobust) and the distributed back-end (stage 1, and the gate its GNC starts with),
-// so that both pick the same inliers the same way.
+// Consensus over the candidate frame transforms of one robot (the hypotheses, their counting and
+// acceptance rules), and the drift gate of loop closures against an initial estimate. Shared by
+// the centralized robust initialization (InitMethod::kRobust) and the distributed back-end
+// (stage 1, and the gate its GNC starts with), so that both pick and accept the same frames the
+// same way; the rules exist only here.
 
 #include <Eigen/Core>
 #include <cstdint>
 #include <vector>
 
+#include "chorus/common/status.h"
 #include "chorus/geometry/pose.h"
 #include "chorus/graph/pose_graph.h"
 #include "chorus/solver/frame_candidate.h"
+#include "chorus/solver/pose_averaging.h"
 
 namespace chorus {
 
-// Members of `set` (indices into pose_index) at least min_separation_poses apart along the
-// trajectory, counted greedily over the sorted pose indices: the consecutive keyframes of one
-// perceptual-aliasing event agree with each other but are one piece of evidence.
-size_t IndependentCount(const std::vector<size_t>& set, const std::vector<int64_t>& pose_index,
-                        int min_separation_poses);
-
 // Candidate k of one robot: T_world_local implied by one inter-robot loop closure, with the own
 // pose it involves (local frame), that pose's odometry path length from the robot's first pose
-// and its index along the trajectory.
+// and its index along the trajectory, and the candidate's information (frame_candidate.h; it
+// weights the least-squares frame of a hypothesis).
 struct ConsensusCandidate {
   Pose3 T_world_local;
   Pose3 T_local_mine;
   double path_length_m = 0.0;
   int64_t pose_index = 0;
+  Matrix6d information = Matrix6d::Identity();
 };
 
-// Candidates j and k agree when they map the own pose of j to the same place and orientation
-// within 3 sigma of `drift` over the path between the two poses (plus the distance between the
-// two places, for the neighbours' own drift). Returns the set consistent with one candidate that
-// has the most independent members (then the most members; the first among equals), as
-// indices into `candidates`.
-std::vector<size_t> LargestConsistentSet(const std::vector<ConsensusCandidate>& candidates,
-                                         const FrameDriftModel& drift, int min_separation_poses);
+// The counting and acceptance rules of a frame hypothesis, shared by the distributed back-end's
+// stage 1 (distributed::FrameInitOptions) and the centralized robust initialization
+// (RobustInitOptions), which copy their fields into this; the defaults are theirs.
+struct FrameHypothesisRules {
+  // Accepted (FrameAcceptance::kIndependent) with at least this many independent members.
+  int min_inliers = 3;
+  // Members count as independent evidence only when their own poses are at least this many
+  // poses *and* min_separation_m metres of odometry path apart (counted greedily along the
+  // trajectory): the consecutive keyframes of one perceptual-aliasing event agree with each
+  // other but are one piece of evidence. 0 disables either part.
+  int min_separation_poses = 5;
+  double min_separation_m = 10.0;
+  // Single revisit (FrameAcceptance::kSingleRevisit): fewer independent members but at least
+  // this many members, and the strongest competing hypothesis (a different frame) has at most
+  // single_revisit_max_competitor_ratio of them. 0: off.
+  int single_revisit_min_inliers = 4;
+  double single_revisit_max_competitor_ratio = 0.25;
+};
+
+// Members of `set` (indices into `candidates`) that count as independent under `rules`.
+size_t IndependentCount(const std::vector<size_t>& set,
+                        const std::vector<ConsensusCandidate>& candidates,
+                        const FrameHypothesisRules& rules);
+
+// Candidates j and k agree when k's frame maps the own pose of j to where j's frame does, within
+// 3 sigma of `drift` in translation and rotation over the path between their two poses plus the
+// distance between the two places (for the neighbours' own drift).
+bool CandidatesAgree(const ConsensusCandidate& k, const ConsensusCandidate& j,
+                     const FrameDriftModel& drift);
+
+// A set of candidates (indices) and how many of them are independent.
+struct FrameHypothesis {
+  std::vector<size_t> members;
+  size_t independent = 0;
+  // More independent members, then more members.
+  bool Beats(const FrameHypothesis& other) const {
+    return independent > other.independent ||
+           (independent == other.independent && members.size() > other.members.size());
+  }
+};
+
+// How a frame was (or would be) accepted.
+enum class FrameAcceptance {
+  kRejected,       // not enough evidence
+  kIndependent,    // >= min_inliers independent members (the paper's rule)
+  kSingleRevisit,  // one strong revisit that no competing hypothesis comes close to
+};
+const char* ToString(FrameAcceptance a);  // "rejected", "independent", "single_revisit"
+
+// The rules applied to a best hypothesis with `inliers` members, `independent` of them
+// independent, and a competitor with `competitor_inliers` members. `single_revisit`: whether the
+// single-revisit rule applies at all (FrameAlignment::kConsensus; kAveraging has no competitor).
+FrameAcceptance AcceptFrame(size_t inliers, size_t independent, size_t competitor_inliers,
+                            const FrameHypothesisRules& rules, bool single_revisit);
+
+// FrameAlignment::kConsensus over the candidates of one robot.
+struct FrameConsensus {
+  // The hypothesis each candidate seeds (the candidates that agree with it), per candidate.
+  std::vector<FrameHypothesis> seeded;
+  FrameHypothesis best;  // the seeded one that beats the others (the first among equals)
+  Pose3 T_world_local;   // least-squares average of the best's members (their information)
+  // The strongest hypothesis whose seed the best frame does not explain and that shares at most
+  // half its members with the best (not the same evidence seen from a slightly different frame).
+  FrameHypothesis competitor;
+  FrameAcceptance acceptance = FrameAcceptance::kRejected;
+};
+
+// Every candidate seeds a hypothesis; the best is averaged (AveragePoses with `averaging` and no
+// robust kernel), its competitor found and the rules applied. Errors: no candidates, or the
+// averaging failed (non-finite pose or information that is not positive definite).
+Result<FrameConsensus> EvaluateFrameHypotheses(const std::vector<ConsensusCandidate>& candidates,
+                                               const FrameDriftModel& drift,
+                                               const FrameHypothesisRules& rules,
+                                               const PoseAveragingOptions& averaging = {});
 
 // Odometry facts about a pose that the drift gate needs: the path length from its robot's first
 // pose, and its position in its robot's odometry frame.

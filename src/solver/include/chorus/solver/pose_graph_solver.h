@@ -129,13 +129,25 @@ enum class AlignmentOrder {
 struct RobustInitOptions {
   FrameAlignment alignment = FrameAlignment::kConsensus;
   AlignmentOrder order = AlignmentOrder::kWaves;
-  // A robot is aligned when at least this many agreeing candidates are found (Kimera-Multi: 3;
-  // kConsensus counts independent ones, see min_separation_poses); otherwise it stays in its
-  // own frame.
+  // The acceptance rules of distributed::FrameInitOptions (stage 1 of the distributed
+  // back-end), with its defaults; distributed::CentralizedEquivalent copies them. Both apply
+  // them through one implementation (frame_consensus.h: EvaluateFrameHypotheses). A robot is
+  // aligned when at least min_inliers agreeing candidates are found (Kimera-Multi: 3; kConsensus
+  // counts independent ones), or, with kConsensus, on the single-revisit rule below; otherwise
+  // it stays in its own frame.
   int min_inliers = 3;
   // kConsensus: agreeing candidates count as independent evidence only when their own poses
-  // are at least this many poses apart along the robot's trajectory.
+  // are at least this many poses apart along the robot's trajectory...
   int min_separation_poses = 5;
+  // ...and at least this many metres of odometry path apart (0: poses only).
+  double min_separation_m = 10.0;
+  // kConsensus single-revisit rule: a best hypothesis with fewer independent members is still
+  // accepted with at least this many members when the strongest hypothesis with a different
+  // frame has at most single_revisit_max_competitor_ratio of its members (0: off). Stage 1
+  // re-checks such frames as evidence arrives; this one-shot initialization sees the final
+  // graph, all the evidence there will be, so it has no re-check.
+  int single_revisit_min_inliers = 4;
+  double single_revisit_max_competitor_ratio = 0.25;
   // Inlier bound of the averaging as a chi-square probability (6 dof).
   double noise_bound_probability = 0.99;
   double translation_floor_m = 0.5;
