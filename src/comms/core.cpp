@@ -330,6 +330,12 @@ uint64_t TransportCore::PendingBytes() const {
   return b;
 }
 
+uint64_t TransportCore::Unacknowledged(const std::string& topic, RobotId destination) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = out_.find({destination, TopicId(topic)});
+  return it == out_.end() ? 0 : it->second.messages.size();
+}
+
 StatsSnapshot TransportCore::Stats() const {
   std::lock_guard<std::mutex> lock(mu_);
   StatsSnapshot s;

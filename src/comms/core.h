@@ -50,6 +50,7 @@ class TransportCore final : public Transport {
   void SetPosition(RobotId robot, int64_t t_ns, const Position& p) override;
   uint64_t Published(const std::string& topic, RobotId destination) const override;
   uint64_t PendingBytes() const override;
+  uint64_t Unacknowledged(const std::string& topic, RobotId destination) const override;
   StatsSnapshot Stats() const override;
   const Clock& clock() const override { return *clock_; }
   Status Close() override;

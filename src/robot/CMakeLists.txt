@@ -2,7 +2,7 @@
 # comms, mission replay).
 chorus_add_library(robot
   SOURCES records.cpp store.cpp backend_link.cpp mission.cpp node_common.cpp node.cpp
-          keyframe_mission.cpp keyframe_records.cpp keyframe_node.cpp
+          keyframe_mission.cpp keyframe_records.cpp keyframe_node.cpp keyframe_node_base.cpp
   DEPS chorus::frontend chorus::distributed chorus::comms chorus::graph chorus::common
   PRIVATE_DEPS chorus::sim)
 
@@ -35,3 +35,6 @@ chorus_add_test(test_robot_base
   SOURCES tests/base_messages_test.cpp tests/base_station_test.cpp
   DEPS chorus::robot chorus::sim ZLIB::ZLIB
   LABELS robot)
+# Robots wait for the base station's acknowledgements when done (capped link, dead base).
+chorus_add_test(test_robot_base_drain SOURCES tests/base_drain_test.cpp
+  DEPS chorus::robot chorus::sim LABELS robot)

@@ -1,5 +1,6 @@
 #include "chorus/robot/keyframe_node.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "chorus/common/check.h"
@@ -31,8 +32,11 @@ KeyframeNode::KeyframeNode(KeyframeMission mission, comms::Transport* transport,
 KeyframeNode::~KeyframeNode() = default;
 
 NodeStopReason KeyframeNode::stop_reason() const {
-  return team_ ? team_->stop_reason() : NodeStopReason::kRunning;
+  const NodeStopReason r = team_ ? team_->stop_reason() : NodeStopReason::kRunning;
+  if (r != NodeStopReason::kRunning && !base_drain_over()) return NodeStopReason::kRunning;
+  return r;
 }
+
 
 const std::map<frontend::LoopClosureId, frontend::LoopClosure>& KeyframeNode::loop_closures()
     const {
@@ -482,6 +486,8 @@ Status KeyframeNode::Step(double mission_s, double now_s) {
   state.bow_published = stats_.frontend.bow_published;
   CHORUS_RETURN_IF_ERROR(team_->MaybeBroadcast(now_s, state));
   team_->Update(now_s, state);
+  if (team_->left()) StartBaseDrain(now_s);
+  UpdateBaseDrain(now_s);
   return Status::Ok();
 }
 
@@ -508,47 +514,6 @@ Result<Trajectory> KeyframeNode::KeyframeTrajectory() const {
   for (const auto& [id, T] : poses)
     t.push_back({mission_.keyframes.at(id.pose.value()).keyframe.t_ns, T});
   return t;
-}
-
-// --- centralized baseline ----------------------------------------------------------------------
-
-void KeyframeNode::PublishToBase(const vision::Keyframe& keyframe, const Pose3& T_odom_body) {
-  BaseKeyframeMsg m;
-  m.robot = mission_.robot;
-  m.index = keyframe.id.pose.value();
-  m.T_odom_body = T_odom_body;
-  if (keyframe.bow.empty() && !keyframe.descriptors.empty() && mission_.vocabulary) {
-    // The base does not run the vocabulary: send the BoW vector the front-end will compute.
-    vision::Keyframe with_bow = keyframe;
-    with_bow.bow = mission_.vocabulary->Transform(with_bow.descriptors, &with_bow.direct_index,
-                                                  mission_.vocabulary->DefaultDirectIndexLevel());
-    m.keyframe_bytes = vision::EncodeKeyframe(with_bow);
-  } else {
-    m.keyframe_bytes = vision::EncodeKeyframe(keyframe);
-  }
-  auto r = transport_->Publish(kBaseKeyframeTopic, *options_.base_station,
-                               EncodeBaseMessage(m));
-  if (r.ok()) {
-    ++stats_.base_keyframes_sent;
-  } else {
-    ++stats_.base_publish_failures;
-    stats_.last_error = "base station: " + r.status().ToString();
-  }
-}
-
-void KeyframeNode::MaybeEndToBase() {
-  if (!options_.base_station || stats_.base_end_sent ||
-      next_keyframe_ < mission_.keyframes.size())
-    return;
-  auto r = transport_->Publish(kBaseKeyframeTopic, *options_.base_station,
-                               EncodeBaseMessage(BaseEndOfStreamMsg{
-                                   mission_.robot, mission_.keyframes.size()}));
-  if (r.ok()) {
-    stats_.base_end_sent = true;
-  } else {
-    ++stats_.base_publish_failures;
-    stats_.last_error = "base station: " + r.status().ToString();
-  }
 }
 
 }  // namespace chorus::robot

@@ -115,6 +115,8 @@ bool KeyframeNodeOptions::IsValid(std::string* why) const {
       !(peer_restart_hold_s >= 0))
     return fail(
         "checkpoint_period_s, state_period_s must be > 0, settle_s, peer_restart_hold_s >= 0");
+  if (!(base_drain_timeout_s >= 0) || !std::isfinite(base_drain_timeout_s))
+    return fail("base_drain_timeout_s must be finite and >= 0");
   if (link.priority <= 3 && !allow_backend_priority_below_frontend)
     return fail("link.priority must be above the front-end's topics (3 and below)");
   return true;

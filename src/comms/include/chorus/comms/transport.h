@@ -151,6 +151,10 @@ class Transport {
   virtual uint64_t Published(const std::string& topic, RobotId destination) const = 0;
   // Bytes of unacknowledged reliable messages (all streams).
   virtual uint64_t PendingBytes() const = 0;
+  // Reliable messages published on (topic, destination) that the destination has not
+  // acknowledged yet (this process's stream; 0 for an unreliable topic, an unknown topic or a
+  // destination never published to).
+  virtual uint64_t Unacknowledged(const std::string& topic, RobotId destination) const = 0;
 
   virtual StatsSnapshot Stats() const = 0;
   virtual const Clock& clock() const = 0;

@@ -144,6 +144,16 @@ struct KeyframeNodeOptions {
   // duplicates), and a BaseEndOfStreamMsg once the whole stream was added. It is kept out of
   // the front-end's and the back-end's reachable sets. Unset: no traffic to a base.
   std::optional<RobotId> base_station;
+  // With a base station: once this robot is otherwise done (the team is done, it left, or the
+  // application called StartBaseDrain, as `chorus robot` does on SIGTERM) the node keeps running
+  // (stop_reason() stays kRunning while the team is done) until the base acknowledged every
+  // message of its base/keyframe stream (every keyframe and the end of stream), for at most
+  // this many seconds on the transport clock (wall time in `chorus robot`), >= 0 (0: no wait).
+  // The wait ends at once while the base is unreachable (the transport declares a peer down
+  // link_timeout_s after its last heartbeat: a dead base is not waited for). What the base never
+  // acknowledged is counted (stats().base_keyframes_unacked). Default 60 s: a starved link to
+  // the base carries a few hundred keyframes more, and a run is not held for minutes.
+  double base_drain_timeout_s = 60.0;
   // Period of back-end checkpoints in the store (only between rounds), seconds > 0.
   double checkpoint_period_s = 5.0;
   // Period of the "robot/state" broadcast, seconds > 0.
@@ -160,6 +170,17 @@ struct KeyframeNodeOptions {
 
   bool IsValid(std::string* why) const;
 };
+
+// The wait for the base station's acknowledgements (KeyframeNodeOptions::base_drain_timeout_s).
+enum class BaseDrain {
+  kNotStarted,       // this robot is not done yet
+  kDraining,         // done, waiting for the base's acknowledgements
+  kAcked,            // the base acknowledged every message that was queued for it
+  kBaseUnreachable,  // the base was unreachable (dead or out of range): not waited for
+  kTimeout,          // base_drain_timeout_s passed with messages unacknowledged
+  kNoBase,           // no base station configured
+};
+const char* ToString(BaseDrain drain);
 
 struct KeyframeNodeStats {
   // frontend.place.recent_keyframes_excluded in effect (from recent_excluded_distance_m).
@@ -184,6 +205,11 @@ struct KeyframeNodeStats {
   uint64_t base_keyframes_sent = 0;    // keyframes published to the base station
   uint64_t base_publish_failures = 0;  // base messages the transport refused
   bool base_end_sent = false;          // the end-of-stream message went out
+  // Own keyframes the base has not acknowledged (refused by the transport, or queued and not
+  // acknowledged yet), updated every Step; once the drain is over: never acknowledged.
+  uint64_t base_keyframes_unacked = 0;
+  BaseDrain base_drain = BaseDrain::kNotStarted;
+  double base_drain_s = 0.0;  // time spent in the drain so far (transport clock)
   // Peers that left the team (their goodbye, node_common.h) while this robot still ran, and the
   // front-end work that needed them, abandoned (frontend::AbandonedWork): candidates, keyframe
   // requests, own loop closures they never acknowledged (in this robot's graph, perhaps not in
@@ -234,7 +260,15 @@ class KeyframeNode {
   // BoW vector missing, and every BoW vector the peers' states say they published known of)
   // and every coarse node and loop closure handed to the back-end.
   bool MissionComplete() const;
+  // The team's stop reason (kRunning until the team is done or this robot left), held at
+  // kRunning while the node waits for the base station (base_drain_timeout_s).
   NodeStopReason stop_reason() const;
+  // Starts the wait for the base station's acknowledgements now, if it has not started (the
+  // node starts it itself once the team is done or it left): for an application that stops
+  // the robot (SIGTERM) and keeps calling Step until base_drain_over().
+  void StartBaseDrain(double now_s);
+  // The wait started and ended (acknowledged, base unreachable, timeout, or no base).
+  bool base_drain_over() const;
   // Stops taking part before the team is done (SIGTERM): the following Steps say goodbye, so
   // that the peers abandon (and count) the work that needs this robot instead of waiting for it.
   void Leave();
@@ -280,6 +314,8 @@ class KeyframeNode {
   // The centralized baseline's copies (options_.base_station set).
   void PublishToBase(const vision::Keyframe& keyframe, const Pose3& T_odom_body);
   void MaybeEndToBase();
+  // Counts the base's unacknowledged keyframes and ends the drain when it is due.
+  void UpdateBaseDrain(double now_s);
 
   KeyframeMission mission_;
   comms::Transport* transport_;
@@ -299,6 +335,7 @@ class KeyframeNode {
   std::map<RobotId, double> held_until_s_;   // restarted peers kept out of the front-end
   std::set<RobotId> frontend_reachable_;
   double next_checkpoint_s_ = 0.0;
+  std::optional<double> drain_since_s_;  // when the wait for the base began
   KeyframeNodeStats stats_;
   std::vector<KeyframeNodeEvent> events_;
 };
