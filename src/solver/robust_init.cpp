@@ -202,7 +202,16 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
   for (size_t k = 0; k < graph->measurements.size(); ++k) {
     const Measurement& m = graph->measurements[k];
     if (m.known_inlier) continue;
-    if (pending.count(m.from.robot) || pending.count(m.to.robot)) continue;
+    const bool from_out = pending.count(m.from.robot), to_out = pending.count(m.to.robot);
+    if (from_out && to_out) continue;  // between robots left out: nothing is known
+    if (from_out || to_out) {
+      // Between the frame and a robot left out of it: as in stage 1, where such a robot takes
+      // no part in the optimization, its loop closures are not evidence the solve may pull it
+      // in with (an aliased set the rules refused would otherwise drag it into a wrong frame).
+      rep.consistent[k] = false;
+      ++rep.num_inconsistent;
+      continue;
+    }
     const double r2 = DriftGateSquaredResidual(
         m, graph->pose(m.from), graph->pose(m.to), {path_length.at(m.from), local.at(m.from).t},
         {path_length.at(m.to), local.at(m.to).t}, Drift(options));

@@ -41,7 +41,9 @@ struct RobustInitReport {
   size_t num_rejected_candidates = 0;
   // Per measurement: whether it agrees with the initial estimate within the drift model (the
   // candidate test of RobustInitOptions, chi-square gate_probability; known inliers always do).
-  // Loop closures of a robot left unaligned count as agreeing (nothing is known about them).
+  // Loop closures between a robot left unaligned and the frame do not (stage 1 leaves such a
+  // robot out of the optimization); those between two robots left unaligned count as agreeing
+  // (nothing is known about them).
   std::vector<bool> consistent;
   size_t num_inconsistent = 0;
   std::string Describe() const;

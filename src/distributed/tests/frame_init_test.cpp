@@ -7,6 +7,9 @@
 #include <cmath>
 #include <random>
 
+#include "chorus/distributed/options.h"
+#include "chorus/solver/pose_graph_solver.h"
+
 namespace chorus::distributed {
 namespace {
 
@@ -200,6 +203,138 @@ TEST(FrameInit, RecheckRealignsOnlyForAClearlyBetterHypothesis) {
   ASSERT_TRUE(again.ok());
   EXPECT_FALSE(again->realign) << again->message;
   EXPECT_EQ(again->current_independent, 3u) << again->message;
+}
+
+// The scene as one team graph for the centralized solve: robot 0's poses (the neighbours, in
+// the world) and robot 1's (its odometry frame, first pose at the identity), each robot's
+// consecutive poses joined by exact odometry, and the scene's inter-robot loop closures.
+PoseGraph Team(const Scene& s) {
+  PoseGraph team = s.graph;
+  for (const auto& [id, T] : s.neighbours) team.poses[id].T_world_body = T;
+  Matrix6d odometry_info = Matrix6d::Identity() * 1e4;
+  for (RobotId r : {kOther, kSelf}) {
+    const std::vector<GlobalPoseId> ids = team.PosesOf(r);
+    for (size_t i = 1; i < ids.size(); ++i) {
+      Measurement m;
+      m.from = ids[i - 1];
+      m.to = ids[i];
+      m.T_from_to = team.pose(m.from).Inverse() * team.pose(m.to);
+      m.information = odometry_info;
+      m.known_inlier = true;
+      team.measurements.push_back(m);
+    }
+  }
+  return team;
+}
+
+// Cent (distributed::CentralizedEquivalent of the defaults) on the scene's team graph: robot 1's
+// frame after the robust initialization (identity: left in its own frame), and whether the full
+// solve keeps any of its loop closures (weight >= 0.5: robot 1 joined to robot 0).
+struct CentResult {
+  Pose3 T_world_local;
+  size_t kept = 0;
+};
+CentResult Cent(const Scene& s, const BackendOptions& backend = {}) {
+  const PoseGraph team = Team(s);
+  const SolverOptions so = CentralizedEquivalent(backend);
+  PoseGraph init = team;
+  CentResult out;
+  const Status st = InitializePoses(&init, InitMethod::kRobust, so.robust_init);
+  EXPECT_TRUE(st.ok()) << st.ToString();
+  out.T_world_local = init.pose(GlobalPoseId(kSelf.value(), 0));
+  auto solved = SolvePoseGraph(team, so);
+  EXPECT_TRUE(solved.ok()) << solved.status().ToString();
+  if (solved.ok())
+    for (const Measurement& m : solved->graph.measurements)
+      out.kept += m.IsInterRobot() && m.weight >= 0.5;
+  return out;
+}
+
+// Robot 1's only loop closures are two aliased stretches (keyframes 0.2 m apart, 5 poses = 1 m
+// between loop closures), each one consistent wrong frame. The paper's rule by pose count takes
+// the larger for 5 independent places; in metres each is one place, and the other is too close
+// a rival for the single-revisit rule. Stage 1 leaves robot 1 out, and so must Cent.
+TEST(FrameInit, CentLeavesOutARobotWithOnlyAliasedLoopClosuresAsStage1Does) {
+  std::mt19937_64 rng(16);
+  Scene s(500, 0.2);
+  const Pose3 other_wrong =
+      s.T_true * Pose3(Eigen::Quaterniond(Eigen::AngleAxisd(-0.4, Eigen::Vector3d::UnitZ())),
+                       Eigen::Vector3d(-20.0, 15.0, 0.0));
+  for (int i = 40; i <= 60; i += 5) s.AddLoop(i, Wrong(s), rng);      // 5 over 4 m
+  for (int i = 300; i <= 315; i += 5) s.AddLoop(i, other_wrong, rng);  // 4 over 3 m
+  const BackendOptions backend;
+  auto dist = EstimateFrame(kSelf, s.graph, s.neighbours, {}, backend.frame_init);
+  ASSERT_TRUE(dist.ok()) << dist.status().ToString();
+  EXPECT_FALSE(dist->accepted) << dist->message;
+  EXPECT_EQ(dist->inliers, 5u) << dist->message;
+  EXPECT_EQ(dist->competitor_inliers, 4u) << dist->message;
+  const CentResult cent = Cent(s, backend);
+  EXPECT_LT(cent.T_world_local.t.norm(), 1e-9) << "Cent aligned robot 1";
+  EXPECT_EQ(cent.kept, 0u) << "Cent joined robot 1 to robot 0";
+  // Under the rules Cent had before (independence by pose count only, no single-revisit rule),
+  // both would place robot 1 in the aliased frame, 30 m off.
+  BackendOptions before = backend;
+  before.frame_init.min_separation_m = 0.0;
+  before.frame_init.single_revisit_min_inliers = 0;
+  auto dist_before = EstimateFrame(kSelf, s.graph, s.neighbours, {}, before.frame_init);
+  ASSERT_TRUE(dist_before.ok());
+  EXPECT_TRUE(dist_before->accepted) << dist_before->message;
+  const CentResult cent_before = Cent(s, before);
+  EXPECT_GT((cent_before.T_world_local.t - s.T_true.t).norm(), 10.0);
+  EXPECT_LT((cent_before.T_world_local.t - dist_before->T_world_local.t).norm(), 0.5);
+}
+
+// One strong revisit (6 loop closures over 5 m) and no rival: stage 1 accepts it on the
+// single-revisit rule, and Cent aligns robot 1 in the same frame and keeps its loop closures.
+TEST(FrameInit, CentAcceptsASingleRevisitAsStage1Does) {
+  std::mt19937_64 rng(17);
+  Scene s;
+  for (int i = 60; i < 66; ++i) s.AddLoop(i, s.T_true, rng);
+  const BackendOptions backend;
+  auto dist = EstimateFrame(kSelf, s.graph, s.neighbours, {}, backend.frame_init);
+  ASSERT_TRUE(dist.ok()) << dist.status().ToString();
+  ASSERT_EQ(dist->acceptance, FrameAcceptance::kSingleRevisit) << dist->message;
+  const CentResult cent = Cent(s, backend);
+  EXPECT_LT((cent.T_world_local.t - s.T_true.t).norm(), 0.3);
+  EXPECT_LT((cent.T_world_local.t - dist->T_world_local.t).norm(), 0.1);
+  EXPECT_LT(Eigen::AngleAxisd(cent.T_world_local.q.inverse() * dist->T_world_local.q).angle(),
+            0.01);
+  EXPECT_EQ(cent.kept, 6u);
+  // Without the rule (the paper's alone) neither aligns robot 1 on one place.
+  BackendOptions paper = backend;
+  paper.frame_init.single_revisit_min_inliers = 0;
+  EXPECT_LT(Cent(s, paper).T_world_local.t.norm(), 1e-9);
+}
+
+// CentralizedEquivalent copies every stage-1 rule; the solver rejects bad values by name.
+TEST(FrameInit, CentralizedEquivalentCopiesTheRules) {
+  BackendOptions b;
+  b.frame_init.min_inliers = 4;
+  b.frame_init.min_separation_poses = 7;
+  b.frame_init.min_separation_m = 3.5;
+  b.frame_init.single_revisit_min_inliers = 6;
+  b.frame_init.single_revisit_max_competitor_ratio = 0.1;
+  const RobustInitOptions r = CentralizedEquivalent(b).robust_init;
+  EXPECT_EQ(r.min_inliers, 4);
+  EXPECT_EQ(r.min_separation_poses, 7);
+  EXPECT_EQ(r.min_separation_m, 3.5);
+  EXPECT_EQ(r.single_revisit_min_inliers, 6);
+  EXPECT_EQ(r.single_revisit_max_competitor_ratio, 0.1);
+  // The defaults are the same on both sides.
+  const RobustInitOptions d;
+  const FrameInitOptions f;
+  EXPECT_EQ(d.min_separation_m, f.min_separation_m);
+  EXPECT_EQ(d.single_revisit_min_inliers, f.single_revisit_min_inliers);
+  EXPECT_EQ(d.single_revisit_max_competitor_ratio, f.single_revisit_max_competitor_ratio);
+  RobustInitOptions bad;
+  bad.single_revisit_max_competitor_ratio = -0.5;
+  std::string why;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("single_revisit_max_competitor_ratio"), std::string::npos) << why;
+  bad = RobustInitOptions{};
+  bad.min_separation_m = std::nan("");
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("min_separation_m"), std::string::npos) << why;
 }
 
 TEST(FrameInit, ExcludedRobotsDoNotCount) {
