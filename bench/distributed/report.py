@@ -67,8 +67,11 @@ def main():
         "as before this change (the paper's >= 3 independent inliers by pose spacing, no "
         "single-revisit rule, no re-check: `min_separation_m = 0`, "
         "`single_revisit_min_inliers = 0`, `recheck = false`) and with the current defaults, "
-        "and the centralized solve of the same graph (`CentralizedEquivalent`: robust init + "
-        "GNC).\n")
+        "and the centralized solve of the same graph (`CentralizedEquivalent` of the current "
+        "defaults: robust init + GNC; the robust init applies stage 1's hypothesis and "
+        "acceptance rules through the same code, `EvaluateFrameHypotheses` in "
+        "`solver/frame_consensus.h`, without re-checks, and the loop closures between the "
+        "frame and a robot it leaves out start GNC gated out).\n")
     L.append(
         "Columns: *reachable* = robots joined to robot 0 by true inter-robot loop closures "
         "(what could be aligned); *in frame* = Dist: robots stage 1 aligned, Cent: robots "

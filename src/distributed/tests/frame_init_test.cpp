@@ -271,6 +271,16 @@ TEST(FrameInit, CentLeavesOutARobotWithOnlyAliasedLoopClosuresAsStage1Does) {
   const CentResult cent = Cent(s, backend);
   EXPECT_LT(cent.T_world_local.t.norm(), 1e-9) << "Cent aligned robot 1";
   EXPECT_EQ(cent.kept, 0u) << "Cent joined robot 1 to robot 0";
+  // A lone aliased stretch too short for either rule (3 loop closures at one place): left out,
+  // and its loop closures, mutually consistent, do not pull robot 1 in during GNC either.
+  Scene lone;
+  for (int i = 40; i < 43; ++i) lone.AddLoop(i, Wrong(lone), rng);
+  auto dist_lone = EstimateFrame(kSelf, lone.graph, lone.neighbours, {}, backend.frame_init);
+  ASSERT_TRUE(dist_lone.ok());
+  EXPECT_FALSE(dist_lone->accepted) << dist_lone->message;
+  const CentResult cent_lone = Cent(lone, backend);
+  EXPECT_LT(cent_lone.T_world_local.t.norm(), 1e-9) << "Cent aligned robot 1";
+  EXPECT_EQ(cent_lone.kept, 0u) << "Cent joined robot 1 to robot 0";
   // Under the rules Cent had before (independence by pose count only, no single-revisit rule),
   // both would place robot 1 in the aliased frame, 30 m off.
   BackendOptions before = backend;
