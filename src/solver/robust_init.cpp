@@ -1,5 +1,6 @@
 #include "robust_init.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -113,11 +114,13 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
     size_t candidates = 0;
     size_t support = 0;     // independent inliers: what ranks the robots
     FrameAcceptance acceptance = FrameAcceptance::kRejected;
+    std::set<RobotId> support_robots;  // robots whose loop closures are among the inliers
   };
   auto estimate = [&](RobotId r, const std::map<RobotId, Pose3>& frames) -> Result<Estimate> {
     std::vector<Pose3> candidates;
     std::vector<Matrix6d> information;
     std::vector<ConsensusCandidate> consensus;
+    std::vector<RobotId> other_robot;  // per candidate
     for (const Measurement& m : graph->measurements) {
       if (!m.IsInterRobot()) continue;
       const bool mine_is_from = m.from.robot == r;
@@ -138,6 +141,7 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
       candidates.push_back(T0);
       information.push_back(info);
       consensus.push_back({T0, T_local_mine, path_length.at(mine), order.at(mine), info});
+      other_robot.push_back(other.robot);
     }
     if (candidates.empty()) return Estimate{};
     Estimate e;
@@ -155,16 +159,78 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
       e.support = fc.best.independent;
       e.acceptance = fc.acceptance;
     }
+    for (size_t k : e.average.inliers) e.support_robots.insert(other_robot[k]);
     return e;
   };
-  auto accept = [&](RobotId r, const Estimate& e) {
+  std::map<RobotId, Estimate> accepted;  // how each aligned robot (not the reference) was
+  auto set_frame = [&](RobotId r, const Estimate& e) {
     Pose3 T = e.average.T;
     if (graph->planar) T = Pose3::FromXYYaw(T.t.x(), T.t.y(), T.Yaw());
     T_world_local[r] = T;
+    accepted[r] = e;
+  };
+  auto accept = [&](RobotId r, const Estimate& e) {
+    set_frame(r, e);
     rep.robots.push_back(
         {r, e.candidates, e.average.inliers.size(), true, e.support, e.acceptance});
-    rep.num_rejected_candidates += e.candidates - e.average.inliers.size();
     pending.erase(r);
+  };
+  // Stage 1 re-checks a frame accepted on a single revisit as evidence arrives and re-aligns
+  // (or re-estimates) it once the best hypothesis has min_inliers independent members; its
+  // waves see only the robots aligned before. This one-shot counterpart, on the final graph:
+  // each robot accepted on a single revisit, and each robot whose frame was derived from one
+  // that moved, is estimated again against every aligned robot except those aligned through
+  // it, and takes that frame when it is accepted on independent evidence (a moved robot's
+  // dependants: on either rule). A few passes, until nothing moves.
+  auto Recheck = [&]() -> Status {
+    auto through = [&](RobotId r) {  // robots aligned through r, transitively
+      std::set<RobotId> out{r};
+      for (bool grew = true; grew;) {
+        grew = false;
+        for (const auto& [q, e] : accepted)
+          if (!out.count(q))
+            for (RobotId s : e.support_robots)
+              if (out.count(s)) {
+                out.insert(q);
+                grew = true;
+                break;
+              }
+      }
+      return out;
+    };
+    std::set<RobotId> moved_from;  // robots whose frame depends on one that moved
+    for (int pass = 0; pass < 3; ++pass) {
+      bool moved = false;
+      for (const RobustInitReport::Robot& robot : rep.robots) {
+        const RobotId r = robot.robot;
+        auto it = accepted.find(r);
+        if (it == accepted.end()) continue;
+        const bool dependant = moved_from.count(r) > 0;
+        if (it->second.acceptance != FrameAcceptance::kSingleRevisit && !dependant) continue;
+        const std::set<RobotId> excluded = through(r);
+        std::map<RobotId, Pose3> frames;
+        for (const auto& [q, T] : T_world_local)
+          if (!excluded.count(q)) frames[q] = T;
+        CHORUS_ASSIGN_OR_RETURN(Estimate e, estimate(r, frames));
+        moved_from.erase(r);
+        if (!(e.acceptance == FrameAcceptance::kIndependent ||
+              (dependant && e.acceptance != FrameAcceptance::kRejected)))
+          continue;
+        const Pose3 old = T_world_local.at(r);
+        set_frame(r, e);
+        const Pose3& now = T_world_local.at(r);
+        const bool far = (old.t - now.t).norm() > options.translation_floor_m ||
+                         Eigen::AngleAxisd(old.q.inverse() * now.q).angle() >
+                             options.rotation_floor_rad;
+        if (!far) continue;
+        Log().debug("robust init: robot {} re-aligned ({} independent)", r.value(), e.support);
+        moved = true;
+        for (RobotId q : excluded)
+          if (q != r) moved_from.insert(q);
+      }
+      if (!moved) break;
+    }
+    return Status::Ok();
   };
   while (!pending.empty()) {
     // kWaves: every pending robot against the robots aligned in earlier waves (what the
@@ -189,6 +255,14 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
            ok[i].second.average.inliers.size() > ok[best].second.average.inliers.size()))
         best = i;
     accept(ok[best].first, ok[best].second);
+  }
+  CHORUS_RETURN_IF_ERROR(Recheck());
+  for (auto& robot : rep.robots) {
+    auto it = accepted.find(robot.robot);
+    if (it == accepted.end()) continue;
+    robot = {robot.robot, it->second.candidates, it->second.average.inliers.size(), true,
+             it->second.support, it->second.acceptance};
+    rep.num_rejected_candidates += it->second.candidates - it->second.average.inliers.size();
   }
   for (RobotId r : pending) {
     rep.robots.push_back({r, 0, 0, false, 0, FrameAcceptance::kRejected});
