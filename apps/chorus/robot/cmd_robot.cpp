@@ -12,6 +12,10 @@
 //    trajectory_coarse.tum the coarse one, graph_keyframes.g2o the keyframe-level loop closures;
 //  - pose-graph missions (`chorus simulate`): a RobotNode replays precomputed loop closures.
 // SIGTERM or SIGINT ends the run early: the outputs are written with stop_reason "stopped".
+// A keyframe robot with a base station waits (at team done, and after a stop signal) until the
+// base acknowledged every keyframe, at most keyframe base_drain_timeout_s and not while the base
+// is unreachable; summary.json counts the keyframes it never acknowledged
+// (base_keyframes_unacked, base_drain: acked | base_unreachable | timeout).
 // The `comms:` block injects faults and a connectivity scenario (starting at mission time 0).
 //
 //   chorus robot --print-config > robot0.yaml
@@ -153,6 +157,12 @@ std::string Brief(const robot::KeyframeNode& node) {
          s.frontend.BriefReport();
 }
 
+// The wait for the base station after a stop signal (keyframe robots only).
+void StartStopDrain(robot::RobotNode&, double) {}
+bool StopDrainOver(const robot::RobotNode&) { return true; }
+void StartStopDrain(robot::KeyframeNode& node, double now_s) { node.StartBaseDrain(now_s); }
+bool StopDrainOver(const robot::KeyframeNode& node) { return node.base_drain_over(); }
+
 template <typename Node>
 int Drive(Process& p, Node& node, const std::string& json_path) {
   comms::Transport& t = *p.transport;
@@ -203,6 +213,13 @@ int Drive(Process& p, Node& node, const std::string& json_path) {
     if (p.now_s() - t0 > p.c.max_wall_s)
       return Fail(kCmd, "not done after max_wall_s = " + std::to_string(p.c.max_wall_s) + " s");
     if (Status st = step(p.mission_s()); !st.ok()) return Fail(kCmd, st.ToString());
+  }
+  // Stopped by a signal: a keyframe robot still delivers its keyframes to the base station
+  // (at most base_drain_timeout_s, not while the base is unreachable), as it does at team done.
+  if (g_stop_requested && node.stop_reason() == robot::NodeStopReason::kRunning) {
+    StartStopDrain(node, p.now_s());
+    while (!StopDrainOver(node) && p.now_s() - t0 <= p.c.max_wall_s)
+      if (Status st = step(p.mission_s()); !st.ok()) return Fail(kCmd, st.ToString());
   }
   // Keep answering for a moment so that peers get our last acknowledgements and state.
   for (const double until = p.now_s() + 0.5; p.now_s() < until;)

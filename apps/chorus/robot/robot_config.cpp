@@ -70,7 +70,11 @@ std::vector<Section> Sections(RobotConfig* c, Derived* d) {
         {"log_level", &c->log_level, "trace | debug | info | warn | error"},
         {"base_station", &d->base_station,
          "keyframe missions: roster id of the base station process (chorus base) that receives "
-         "every keyframe on base/keyframe; -1: none (no centralized baseline)"}}},
+         "every keyframe on base/keyframe; -1: none (no centralized baseline)"},
+        {"base_drain_timeout_s", &k.base_drain_timeout_s,
+         "with a base station: once done (team done or SIGTERM), wait at most this many wall "
+         "seconds for the base to acknowledge every keyframe (not while it is unreachable); "
+         "what it never acknowledged is counted in summary.json base_keyframes_unacked (>= 0)"}}},
       {"node",
        {{"resend_period_s", &n.resend_period_s, "pose-graph missions: resend unacked loop closures"},
         {"checkpoint_period_s", &n.checkpoint_period_s, "back-end estimate into the store"},

@@ -251,6 +251,14 @@ json NodeSummaryJson(const robot::KeyframeNode& node) {
            {"bow_missing", s.abandoned.bow_missing},
            {"total", s.abandoned.Total()}}},
          {"frontend_bytes_sent", s.frontend_bytes_sent},
+         // The centralized baseline's copies: keyframes published to the base station and
+         // those it never acknowledged (the wait for it: base_drain_timeout_s).
+         {"base_keyframes_sent", s.base_keyframes_sent},
+         {"base_keyframes_unacked", s.base_keyframes_unacked},
+         {"base_end_sent", s.base_end_sent},
+         {"base_publish_failures", s.base_publish_failures},
+         {"base_drain", robot::ToString(s.base_drain)},
+         {"base_drain_s", s.base_drain_s},
          {"in_global_frame", node.agent().in_global_frame()},
          {"rounds_led", node.agent().led_rounds().size()},
          {"backend_sent_bytes", b.sent_bytes},

@@ -98,6 +98,22 @@ Status EvaluateBase(const std::string& base_dir, int robots, uint32_t base_id,
                        " of the mission's " + std::to_string(mission_keyframes) +
                        " keyframes (not every stream complete: base/keyframe messages still "
                        "queued when a robot process ended never arrived)");
+  {  // Per robot: keyframes at the base of the mission's, and what the robot says the base
+     // never acknowledged (its summary.json base_keyframes_unacked, base_drain).
+    std::string per_robot;
+    const json by_robot = s.value("keyframes_by_robot", json::object());
+    for (const auto& [robot, samples] : gt.robots) {
+      const std::string id = std::to_string(robot.value());
+      per_robot += (per_robot.empty() ? "" : "; ") + std::string("robot ") + id + " " +
+                   std::to_string(by_robot.value(id, 0)) + "/" + std::to_string(samples.size());
+      std::ifstream rs(fs::path(run_dir) / "robots" / ("robot" + id) / "summary.json");
+      const json j = rs ? json::parse(rs, nullptr, false) : json();
+      if (j.is_object() && j.contains("base_keyframes_unacked"))
+        per_robot += " (robot: " + std::to_string(j.value("base_keyframes_unacked", 0)) +
+                     " never acknowledged, wait " + j.value("base_drain", std::string("?")) + ")";
+    }
+    r->notes.push_back("base station keyframes received per robot: " + per_robot);
+  }
   if (s.value("pending_keyframes_at_end", 0) > 0)
     r->notes.push_back("base station: " + std::to_string(s.value("pending_keyframes_at_end", 0)) +
                        " received keyframes had not been through place recognition at the end");

@@ -405,9 +405,15 @@ Status RunTeam(const ExperimentOptions& o, const std::string& self, const TeamLa
     }
   }
   if (!team_over) out->stopped_at_s = mission_now();
+  // SIGTERM every robot first: with a base station each one then waits for the base's
+  // acknowledgements of its keyframes (keyframe base_drain_timeout_s, default 60 s) at the same
+  // time as the others, so the grace before SIGKILL covers that wait.
+  for (int k = 0; k < n; ++k)
+    if (pid[k] > 0) ::kill(pid[k], SIGTERM);
+  const double robot_grace_s = L.base ? 10.0 + 60.0 : 10.0;
   for (int k = 0; k < n; ++k) {
     if (pid[k] < 0) continue;
-    out->robots[k].last_exit = StopChild(pid[k], 10.0);
+    out->robots[k].last_exit = StopChild(pid[k], robot_grace_s);
     out->robots[k].stopped_by_run = true;
   }
   if (base_pid > 0) {  // SIGTERM: the base writes its outputs as they are ("stopped")
