@@ -403,7 +403,20 @@ void Agent::Impl::TryFrameInit() {
   const bool confirm = recheck && !est->realign && frame_revisit > 0 &&
                        est->acceptance == FrameAcceptance::kIndependent &&
                        2 * est->current_shared >= est->inliers;
-  if (!est->accepted || (recheck && !est->realign && !confirm)) {
+  // ...and one that such a hypothesis refutes (most of its members disagree with the accepted
+  // frame) is left for it as soon as it is better supported than the accepted frame, without
+  // realign_margin: that margin keeps a frame accepted on independent evidence from flipping
+  // between near-equal rivals, but a single-revisit frame never had such evidence. With the
+  // margin, whether a wrong revisit was undone depended on how the evidence was batched between
+  // re-checks (seed-4 3-robot mission under load: robot 1 kept an aliased revisit's frame, 38
+  // candidates / 7 independent, against 78 / 8 for the true one, and ended 21 m off).
+  const bool refute = recheck && !est->realign && frame_revisit > 0 &&
+                      est->acceptance == FrameAcceptance::kIndependent &&
+                      2 * est->current_shared < est->inliers &&
+                      (est->independent > est->current_independent ||
+                       (est->independent == est->current_independent &&
+                        est->inliers > est->current_inliers));
+  if (!est->accepted || (recheck && !est->realign && !confirm && !refute)) {
     Log().debug("robot {}: frame {}: {}", self.value(), recheck ? "re-check" : "initialization",
                 est->message);
     return;
@@ -427,8 +440,11 @@ void Agent::Impl::TryFrameInit() {
   ++poses_version;
   std::string ignored;
   for (RobotId r : context.excluded) ignored.append(" ").append(std::to_string(r.value()));
-  Log().info("robot {}: {} the global frame ({}, {}; ignored:{})", self.value(),
-             confirm ? "confirmed in" : (recheck ? "re-aligned in" : "in"),
+  const char* what = confirm  ? "confirmed in"
+                     : refute ? "left a refuted revisit, re-aligned in"
+                     : recheck ? "re-aligned in"
+                               : "in";
+  Log().info("robot {}: {} the global frame ({}, {}; ignored:{})", self.value(), what,
              ToString(est->acceptance), est->message, ignored.empty() ? " none" : ignored);
 }
 

@@ -1,10 +1,13 @@
 // Stage 1 in a running team: robots that meet robot 0 only through other robots (a chain),
 // a robot that meets it on a single revisit, and a robot first aligned to an aliased stretch
-// that the re-check moves to the right frame once a better supported neighbour is in it.
+// that the re-check moves to the right frame once a better supported neighbour is in it; and
+// the re-check's rule on one agent: a single-revisit frame is left for any better supported
+// one, a frame accepted on independent evidence only for one realign_margin places better.
 #include <gtest/gtest.h>
 
 #include <random>
 
+#include "chorus/distributed/agent.h"
 #include "chorus/distributed/team.h"
 #include "chorus/geometry/random.h"
 
@@ -121,6 +124,88 @@ TEST(FrameChain, TheRecheckMovesARobotOffAnAliasedStretch) {
   EXPECT_TRUE(fixed->not_in_global_frame.empty());
   for (uint32_t robot = 0; robot < 3; ++robot)
     EXPECT_LT(MaxError(fixed->estimate, c.truth, RobotId(robot)), kDriftM) << "robot " << robot;
+}
+
+// One agent (robot 1) beside robot 0, both on Corridor's straight line, one pose per metre:
+// robot 0 over [0, 80) m, robot 1 over [0, 60) m, its odometry frame 7 m back and 2 m to the
+// side of the world. Loop closures (exact, identity) join robot 1's pose i to robot 0's pose j:
+// true ones j = i, aliased ones j = i + 30 (a look-alike stretch 30 m on).
+class Recheck : public ::testing::Test {
+ protected:
+  static constexpr double kAliasM = 30.0;
+  void SetUp() override {
+    PoseGraph g;
+    for (uint64_t i = 0; i < 60; ++i)
+      g.poses[GlobalPoseId(1, i)].T_world_body = kWorldLocal.Inverse() * Corridor::At(double(i));
+    for (uint64_t i = 0; i + 1 < 60; ++i) {
+      Measurement m;
+      m.from = GlobalPoseId(1, i);
+      m.to = GlobalPoseId(1, i + 1);
+      m.T_from_to = g.pose(m.from).Inverse() * g.pose(m.to);
+      m.information = Corridor::Information(0.02, 0.002);
+      m.known_inlier = true;
+      g.measurements.push_back(m);
+    }
+    ASSERT_TRUE(agent_.SetGraph(g, false).ok());
+    StatusMsg status;
+    status.robot = RobotId(0);
+    status.in_global_frame = true;
+    status.frame_root = RobotId(0);
+    agent_.Handle({RobotId(0), RobotId(1), status}, 0.0);
+    PublicPosesMsg poses;
+    poses.robot = RobotId(0);
+    poses.in_global_frame = true;
+    for (uint64_t j = 0; j < 80; ++j)
+      poses.poses.push_back({GlobalPoseId(0, j), Corridor::At(double(j))});
+    agent_.Handle({RobotId(0), RobotId(1), poses}, 0.0);
+  }
+  void LoopClosures(const std::vector<uint64_t>& own, double offset_m) {
+    for (uint64_t i : own) {
+      Measurement m;
+      m.from = GlobalPoseId(0, i + uint64_t(offset_m));
+      m.to = GlobalPoseId(1, i);
+      m.information = Corridor::Information(0.1, 0.02);
+      ASSERT_TRUE(agent_.AddMeasurement(m).ok());
+    }
+  }
+  // How far the agent's frame puts robot 1 from where it is.
+  double FrameErrorM() const { return (agent_.T_world_local().t - kWorldLocal.t).norm(); }
+
+  const Pose3 kWorldLocal{Eigen::Quaterniond::Identity(), Eigen::Vector3d(-7.0, 2.0, 0.0)};
+  Agent agent_{RobotId(1), BackendOptions{}};
+  double now_s_ = 0.0;
+};
+
+TEST_F(Recheck, ARefutedSingleRevisitIsLeftForABetterSupportedFrame) {
+  // An aliased revisit of 5 loop closures and one more look-alike 20 m on: 6 members at 2
+  // independent places (fewer than min_inliers 3), accepted on the single-revisit rule.
+  LoopClosures({0, 1, 2, 3, 4, 20}, kAliasM);
+  agent_.Tick(now_s_ += 1.0);
+  ASSERT_TRUE(agent_.in_global_frame());
+  EXPECT_NEAR(FrameErrorM(), kAliasM, 0.5);
+  // True loop closures at 3 places: 3 independent members against the aliased frame's 2, one
+  // more rather than realign_margin (2) more; the revisit never had independent support.
+  LoopClosures({10, 35, 50}, 0.0);
+  agent_.Tick(now_s_ += 1.0);
+  EXPECT_TRUE(agent_.in_global_frame());
+  EXPECT_LT(FrameErrorM(), 0.5);
+}
+
+TEST_F(Recheck, AnIndependentFrameNeedsTheMarginToMove) {
+  // Aliased loop closures at 3 places: accepted on the paper's rule.
+  LoopClosures({0, 15, 30}, kAliasM);
+  agent_.Tick(now_s_ += 1.0);
+  ASSERT_TRUE(agent_.in_global_frame());
+  EXPECT_NEAR(FrameErrorM(), kAliasM, 0.5);
+  // 4 places against 3: not realign_margin better, the frame stays (no flip between near-equal
+  // rivals)...
+  LoopClosures({5, 20, 40, 55}, 0.0);
+  agent_.Tick(now_s_ += 1.0);
+  EXPECT_NEAR(FrameErrorM(), kAliasM, 0.5);
+  // ...5 against 3 moves it.
+  LoopClosures({30}, 0.0);
+  agent_.Tick(now_s_ += 1.0);
+  EXPECT_LT(FrameErrorM(), 0.5);
 }
 
 }  // namespace
