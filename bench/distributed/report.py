@@ -70,7 +70,8 @@ def main():
         "and the centralized solve of the same graph (`CentralizedEquivalent` of the current "
         "defaults: robust init + GNC; the robust init applies stage 1's hypothesis and "
         "acceptance rules through the same code, `EvaluateFrameHypotheses` in "
-        "`solver/frame_consensus.h`, without re-checks, and the loop closures between the "
+        "`solver/frame_consensus.h`, with one re-check pass of single-revisit frames against the "
+        "final frame instead of stage 1's running re-checks, and the loop closures between the "
         "frame and a robot it leaves out start GNC gated out).\n")
     L.append(
         "Columns: *reachable* = robots joined to robot 0 by true inter-robot loop closures "

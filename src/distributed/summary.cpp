@@ -90,8 +90,9 @@ SolverOptions CentralizedEquivalent(const BackendOptions& b) {
   so.robust_init.single_revisit_min_inliers = b.frame_init.single_revisit_min_inliers;
   so.robust_init.single_revisit_max_competitor_ratio =
       b.frame_init.single_revisit_max_competitor_ratio;
-  // Stage 1's re-checks (frame_init.recheck, realign_margin) have no counterpart: the
-  // centralized solve sees the final graph once.
+  // Stage 1's re-checks (frame_init.recheck, realign_margin) have no option here: the robust
+  // init sees the final graph once and re-checks single-revisit frames against it in one pass
+  // (robust_init.h).
   so.robust_init.translation_floor_m = b.frame_init.translation_floor_m;
   so.robust_init.translation_drift = b.frame_init.translation_drift;
   so.robust_init.rotation_floor_rad = b.frame_init.rotation_floor_rad;

@@ -10,8 +10,12 @@
 // same code, rules and defaults as stage 1, so the same robots are accepted and left out; or,
 // with FrameAlignment::kAveraging, GNC-TLS pose averaging as in the paper) pick the ones that
 // agree. Robots are added in waves (AlignmentOrder); the first robot is the one holding a fixed
-// pose (else the smallest robot id). Stage 1's re-check of accepted frames has no counterpart:
-// this one-shot initialization already sees the final graph. Loop closures play no other part, so
+// pose (else the smallest robot id). Stage 1 re-checks a frame accepted on a single revisit as
+// evidence arrives; the waves here judge a robot against the robots aligned before it only, so
+// after them each single-revisit frame (and each frame derived from one that moved) is
+// estimated again against every aligned robot except those aligned through it, and replaced
+// when that estimate is accepted on independent evidence. No re-check of frames accepted on
+// independent evidence (stage 1's realign_margin): the final graph is all the evidence. Loop closures play no other part, so
 // outliers among them cannot bend the initial trajectories. Every loop closure is then tested
 // against the initial estimate with the same drift model (inter-robot: the drift of both robots
 // since their first poses; intra-robot: the drift along the path between the two poses).

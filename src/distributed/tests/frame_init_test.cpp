@@ -316,6 +316,82 @@ TEST(FrameInit, CentAcceptsASingleRevisitAsStage1Does) {
   EXPECT_LT(Cent(s, paper).T_world_local.t.norm(), 1e-9);
 }
 
+// Three robots on parallel 100 m paths (1 m keyframes): robot 2 meets robot 0 at three
+// places, robot 1 meets robot 2 at three places and robot 0 only on an aliased stretch (5
+// consecutive keyframes matched to a look-alike place). In the first wave, against robot 0
+// alone, robot 1's best hypothesis is the aliased single revisit, as stage 1's first estimate
+// is; stage 1's re-check moves it once robot 2's evidence arrives, and Cent's one-shot re-check
+// on the final graph does the same.
+TEST(FrameInit, CentRechecksASingleRevisitAgainstTheFinalFrame) {
+  const RobotId r0(0), r1(1), r2(2);
+  auto yaw = [](double x, double y, double a) { return Pose3::FromXYYaw(x, y, a); };
+  const std::map<RobotId, Pose3> T_true = {
+      {r0, Pose3()}, {r1, yaw(0.0, -3.0, 0.2)}, {r2, yaw(0.0, 3.0, -0.3)}};
+  const std::map<RobotId, double> y = {{r0, 0.0}, {r1, -3.0}, {r2, 3.0}};
+  PoseGraph team;
+  std::map<GlobalPoseId, Pose3> world;
+  for (RobotId r : {r0, r1, r2})
+    for (int i = 0; i < 100; ++i) {
+      const GlobalPoseId id(r.value(), uint64_t(i));
+      world[id] = yaw(double(i), y.at(r), 0.0);
+      team.poses[id].T_world_body = T_true.at(r).Inverse() * world[id];  // own odometry frame
+    }
+  Matrix6d info = Matrix6d::Identity();
+  info.diagonal() << 100, 100, 100, 3000, 3000, 3000;
+  auto add = [&](const GlobalPoseId& a, const GlobalPoseId& b, const Pose3& T_world_a,
+                 bool known) {
+    Measurement m;
+    m.from = a;
+    m.to = b;
+    m.T_from_to = T_world_a.Inverse() * world.at(b);
+    m.information = known ? Matrix6d(Matrix6d::Identity() * 1e4) : info;
+    m.known_inlier = known;
+    team.measurements.push_back(m);
+  };
+  for (RobotId r : {r0, r1, r2})
+    for (int i = 1; i < 100; ++i) {
+      const GlobalPoseId a(r.value(), uint64_t(i - 1)), b(r.value(), uint64_t(i));
+      add(a, b, world.at(a), true);
+    }
+  for (uint64_t i : {10, 40, 70}) add({2, i}, {0, i}, world.at({2, i}), false);
+  for (uint64_t i : {20, 50, 80}) add({1, i}, {2, i}, world.at({1, i}), false);
+  const Pose3 wrong = T_true.at(r1) * yaw(30.0, 5.0, 0.3);  // robot 1's frame as the alias has it
+  for (int i = 40; i < 45; ++i) {
+    const GlobalPoseId a(1, uint64_t(i));
+    add(a, GlobalPoseId(0, uint64_t(i + 30)), wrong * team.pose(a), false);
+  }
+  const BackendOptions backend;
+  // Stage 1 against robot 0 alone: the alias, on the single-revisit rule.
+  PoseGraph own1;
+  for (const auto& [id, node] : team.poses)
+    if (id.robot == r1) own1.poses[id] = node;
+  for (const Measurement& m : team.measurements)
+    if (m.from.robot == r1 || m.to.robot == r1) own1.measurements.push_back(m);
+  std::map<GlobalPoseId, Pose3> only0, both;
+  for (const auto& [id, T] : world)
+    if (id.robot == r0) only0[id] = both[id] = T;
+    else if (id.robot == r2) both[id] = T;
+  auto first = EstimateFrame(r1, own1, only0, {}, backend.frame_init);
+  ASSERT_TRUE(first.ok()) << first.status().ToString();
+  ASSERT_EQ(first->acceptance, FrameAcceptance::kSingleRevisit) << first->message;
+  EXPECT_GT((first->T_world_local.t - T_true.at(r1).t).norm(), 10.0);
+  // ...and with robot 2 in the frame: the true frame on three independent places.
+  auto later = EstimateFrame(r1, own1, both, {}, backend.frame_init);
+  ASSERT_TRUE(later.ok());
+  EXPECT_EQ(later->acceptance, FrameAcceptance::kIndependent) << later->message;
+  EXPECT_LT((later->T_world_local.t - T_true.at(r1).t).norm(), 0.3);
+  // Cent ends where stage 1's re-check does.
+  PoseGraph init = team;
+  const Status st =
+      InitializePoses(&init, InitMethod::kRobust, CentralizedEquivalent(backend).robust_init);
+  ASSERT_TRUE(st.ok()) << st.ToString();
+  for (RobotId r : {r1, r2}) {
+    const GlobalPoseId first_pose(r.value(), 0);
+    const Pose3 T = init.pose(first_pose) * team.pose(first_pose).Inverse();
+    EXPECT_LT((T.t - T_true.at(r).t).norm(), 0.3) << "robot " << r.value();
+  }
+}
+
 // CentralizedEquivalent copies every stage-1 rule; the solver rejects bad values by name.
 TEST(FrameInit, CentralizedEquivalentCopiesTheRules) {
   BackendOptions b;

@@ -144,8 +144,8 @@ struct RobustInitOptions {
   // kConsensus single-revisit rule: a best hypothesis with fewer independent members is still
   // accepted with at least this many members when the strongest hypothesis with a different
   // frame has at most single_revisit_max_competitor_ratio of its members (0: off). Stage 1
-  // re-checks such frames as evidence arrives; this one-shot initialization sees the final
-  // graph, all the evidence there will be, so it has no re-check.
+  // re-checks such frames as evidence arrives; this one-shot initialization re-estimates them
+  // once against every robot aligned on the final graph (robust_init.h).
   int single_revisit_min_inliers = 4;
   double single_revisit_max_competitor_ratio = 0.25;
   // Inlier bound of the averaging as a chi-square probability (6 dof).
