@@ -156,7 +156,7 @@ def main():
     for preset, path, robots, seed, j, cmd, t in rows:
         L.append(cmd.replace(wd + "/", "DIR/"))
     L.append("```")
-    section = "\n".join(L) + "\n"
+    section = "\n".join(L) + "\n\n"
 
     # Keep whatever else the file holds; replace only this section.
     text = open(out).read() if os.path.exists(out) else "## Distributed back-end\n\n"
