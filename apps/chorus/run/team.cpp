@@ -156,7 +156,9 @@ Status PrepareTeam(const ExperimentOptions& o, const std::string& self, const st
     c << "# written by chorus run\nrobot_id: " << k << "\nroster: roster.yaml\nmission_dir: "
       << fs::absolute(L->mission_dir).string() << "\noutput_dir: "
       << fs::absolute(L->output_dirs.back()).string() << "\nreplay_speed: " << o.speed
-      << "\nmax_wall_s: " << o.max_wall_s << "\nlog_level: warn\n";
+      << "\nmax_wall_s: " << o.max_wall_s
+      // info: frame alignments and re-alignments, and a line per round led (robotK.txt).
+      << "\nlog_level: info\n";
     if (L->base) c << "base_station: " << L->base_id << "\n";
     c << CommsYaml(o, L->random_duration_s, *L) << "backend:\n" << backend << o.robot_yaml
       << (o.robot_yaml.empty() || o.robot_yaml.back() == '\n' ? "" : "\n");
