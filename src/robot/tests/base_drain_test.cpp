@@ -3,8 +3,8 @@
 // direction carries a few kB/s), so the team is done long before the base has every keyframe.
 // With the wait (KeyframeNodeOptions::base_drain_timeout_s) every keyframe and both ends of
 // stream arrive; without it (timeout 0) the robots stop with keyframes unacknowledged and count
-// them; with the base killed the robots stop waiting once the transport declares it down (the
-// link timeout) and count what it never acknowledged.
+// them; with the base killed the robots stop waiting once the transport declares it down and
+// count what it never acknowledged.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -29,7 +29,7 @@ namespace fs = std::filesystem;
 using namespace chorus::comms;
 
 constexpr double kSpeed = 4.0;                 // mission seconds per clock second
-constexpr double kBaseLinkBytesPerS = 40000;   // robot -> base bottleneck
+constexpr double kBaseLinkBytesPerS = 30000;   // robot -> base bottleneck
 constexpr double kLinkTimeoutS = 4.0;          // the transport's peer timeout in these tests
 
 struct World {
@@ -38,12 +38,12 @@ struct World {
   size_t total_keyframes = 0;
 };
 
-// A small tunnels mission of two robots (keyframes every 0.5 m), built once.
+// A small tunnels mission of two robots (30 m each, keyframes every 0.5 m), built once.
 const World& SmallWorld() {
   static const World* world = [] {
     sim::SimulatorOptions so = sim::SimulatorOptions::FromPreset(sim::Preset::kTunnels);
     so.num_robots = 2;
-    so.path_length_m = 40.0;
+    so.path_length_m = 30.0;
     so.seed = 213;
     Result<sim::Mission> mission = sim::Simulate(so);
     CHORUS_CHECK_MSG(mission.ok(), mission.status().ToString());
@@ -77,7 +77,7 @@ const World& SmallWorld() {
 
 // Two robots and a base station on one memory network; the base decodes what it receives into
 // a BaseStation (no Tick: only the streams matter here).
-struct Setup {
+struct DrainRig {
   ManualClock clock{kNsPerSecond};
   MemoryNetwork net{&clock};
   Roster roster;
@@ -135,9 +135,9 @@ struct Setup {
     base.emplace(std::move(created).value());
   }
 
-  // One 10 ms step of every live process; true once every robot stopped.
+  // One 20 ms step of every live process; true once every robot stopped.
   bool Step() {
-    clock.Advance(10 * kNsPerMs);
+    clock.Advance(20 * kNsPerMs);
     const double mission_s = now() * kSpeed;
     bool all_stopped = true;
     for (size_t i = 0; i < nodes.size(); ++i) {
@@ -180,12 +180,12 @@ struct Setup {
 // The team finishes long before the capped link has carried every keyframe; the robots wait
 // and the base gets all of them, then the robots stop with nothing unacknowledged.
 TEST(BaseDrain, EveryKeyframeReachesTheBaseBeforeTheRobotsStop) {
-  Setup s;
+  DrainRig s;
   s.Build(/*drain_timeout_s=*/120.0);
   const size_t total = SmallWorld().total_keyframes;
   std::optional<uint64_t> at_done;  // keyframes at the base when the first robot was done
   bool stopped = false;
-  for (int step = 0; step < 40000 && !stopped; ++step) {
+  for (int step = 0; step < 20000 && !stopped; ++step) {
     stopped = s.Step();
     if (!at_done && s.AnyDraining()) at_done = s.base->stats().keyframes;
   }
@@ -205,17 +205,19 @@ TEST(BaseDrain, EveryKeyframeReachesTheBaseBeforeTheRobotsStop) {
     EXPECT_EQ(st.base_keyframes_sent, st.keyframes);
     EXPECT_GT(st.base_drain_s, 0.0);
     EXPECT_LT(st.base_drain_s, 120.0);
+    std::printf("robot %u waited %.1f s for the base\n", n->mission().robot.value(),
+                st.base_drain_s);
   }
 }
 
 // Without the wait the robots stop at team done, and say how many keyframes the base never
 // acknowledged: exactly the ones it does not have (plus any whose acknowledgement was in flight).
 TEST(BaseDrain, WithoutTheWaitTheUnacknowledgedKeyframesAreCounted) {
-  Setup s;
+  DrainRig s;
   s.Build(/*drain_timeout_s=*/0.0);
   const size_t total = SmallWorld().total_keyframes;
   bool stopped = false;
-  for (int step = 0; step < 40000 && !stopped; ++step) stopped = s.Step();
+  for (int step = 0; step < 20000 && !stopped; ++step) stopped = s.Step();
   ASSERT_TRUE(stopped);
   uint64_t unacked = 0;
   for (const auto& n : s.nodes) {
@@ -224,7 +226,7 @@ TEST(BaseDrain, WithoutTheWaitTheUnacknowledgedKeyframesAreCounted) {
     unacked += n->stats().base_keyframes_unacked;
   }
   // The robots are gone: let whatever was already on the wire arrive.
-  for (int step = 0; step < 500; ++step) s.Step();
+  for (int step = 0; step < 250; ++step) s.Step();
   const uint64_t received = s.base->stats().keyframes;
   std::printf("without the wait: %llu of %zu keyframes at the base, %llu unacknowledged\n",
               static_cast<unsigned long long>(received), total,
@@ -236,16 +238,17 @@ TEST(BaseDrain, WithoutTheWaitTheUnacknowledgedKeyframesAreCounted) {
 }
 
 // The base dies while the robots wait: they stop once the transport declares it unreachable
-// (kLinkTimeoutS without a frame from it), long before the drain timeout, and count the
-// keyframes it never acknowledged (at least those it never received).
+// (at once when its endpoint goes away, as here; after kLinkTimeoutS without a frame from it
+// otherwise), long before the drain timeout, and count the keyframes it never acknowledged (at
+// least those it never received).
 TEST(BaseDrain, ADeadBaseIsNotWaitedFor) {
-  Setup s;
+  DrainRig s;
   s.Build(/*drain_timeout_s=*/120.0);
   const size_t total = SmallWorld().total_keyframes;
   double killed_at = -1;
   uint64_t received = 0;
   bool stopped = false;
-  for (int step = 0; step < 40000 && !stopped; ++step) {
+  for (int step = 0; step < 20000 && !stopped; ++step) {
     stopped = s.Step();
     if (killed_at < 0 && s.AnyDraining()) {
       received = s.base->stats().keyframes;
