@@ -268,7 +268,8 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
     rep.robots.push_back({r, 0, 0, false, 0, FrameAcceptance::kRejected});
     T_world_local[r] = graph->pose(graph->PosesOf(r).front());  // stays in its own frame
   }
-  for (auto& [id, node] : graph->poses) node.T_world_body = T_world_local.at(id.robot) * local.at(id);
+  for (auto& [id, node] : graph->poses)
+    node.T_world_body = T_world_local.at(id.robot) * local.at(id);
 
   // Which loop closures agree with the estimate within the drift model.
   const double gate = ChiSquareQuantile(options.gate_probability, 6);

@@ -15,8 +15,8 @@
 // after them each single-revisit frame (and each frame derived from one that moved) is
 // estimated again against every aligned robot except those aligned through it, and replaced
 // when that estimate is accepted on independent evidence. No re-check of frames accepted on
-// independent evidence (stage 1's realign_margin): the final graph is all the evidence. Loop closures play no other part, so
-// outliers among them cannot bend the initial trajectories. Every loop closure is then tested
+// independent evidence (stage 1's realign_margin): the final graph is all the evidence. Loop
+// closures play no other part, so outliers among them cannot bend the initial trajectories. Every loop closure is then tested
 // against the initial estimate with the same drift model (inter-robot: the drift of both robots
 // since their first poses; intra-robot: the drift along the path between the two poses).
 
