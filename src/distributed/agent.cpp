@@ -189,6 +189,7 @@ void Agent::Tick(double now_s) {
     s.SendPublicPoses(now_s, false);
     s.last_status_s = now_s;
   }
+  if (s.leave_frame && s.role == Role::kIdle) s.LeaveFrame();
   if (s.frame_data_changed && s.role == Role::kIdle && s.self != RobotId(0) &&
       (!s.in_global || s.options.frame_init.recheck))
     s.TryFrameInit();
@@ -262,6 +263,7 @@ void Agent::Impl::OnStatus(const StatusMsg& m, double now) {
                ? gate_decisions.erase(it)
                : std::next(it);
     frame_data_changed = true;
+    if (in_global && frame_parents.count(m.robot)) moved_parents.insert(m.robot);
   }
   peer_epochs[m.robot] = m.frame_epoch;
   if (frame_parents.count(m.robot)) UpdateAncestors();
@@ -297,6 +299,37 @@ void Agent::Impl::OnPublicPoses(const PublicPosesMsg& m, double now) {
   // min_inliers independent members re-checks only then (not after every round's pose update:
   // the loop closures it is judged on are the same), one hanging on a revisit on every update.
   if (!in_global || new_pose || frame_root != RobotId(0)) frame_data_changed = true;
+  // A robot this frame could not do without re-aligned and its new poses are here: the frame
+  // came from poses it no longer has. A re-check would weigh the new evidence against the
+  // support the old frame still has from robots placed with the same error (aligned through the
+  // same parent, or on the same aliased stretch) and keep it for want of realign_margin; the
+  // robot leaves the frame instead and initializes again against the robots in it (as the
+  // centralized robust initialization re-checks robots whose frame came from one that moved).
+  if (moved_parents.erase(m.robot) && in_global) leave_frame = true;
+}
+
+void Agent::Impl::LeaveFrame() {
+  leave_frame = false;
+  moved_parents.clear();
+  if (!in_global || self == RobotId(0)) return;
+  std::string parents;
+  for (RobotId r : frame_parents) parents.append(" ").append(std::to_string(r.value()));
+  in_global = false;
+  frame_support.clear();
+  frame_parents.clear();
+  frame_ancestors.clear();
+  frame_revisit = 0;
+  frame_root = self;
+  frame_root_support = 0;
+  // Its old poses are void for the peers (they drop gate decisions on the epoch change).
+  ++frame_epoch;
+  gate_decisions.clear();
+  anchor_value.reset();
+  ++graph_version;
+  ++poses_version;
+  frame_data_changed = true;
+  Log().info("robot {}: left the global frame (robots it was aligned through re-aligned:{})",
+             self.value(), parents);
 }
 
 void Agent::Impl::OnWeights(const WeightsMsg& m) {
@@ -375,6 +408,12 @@ void Agent::Impl::TryFrameInit() {
   for (const auto& [id, peer] : peers) {
     if (!peer.has_status || id == RobotId(0)) continue;
     const StatusMsg& st = peer.status;
+    // A robot outside the global frame (not yet in it, or left it) has no poses in it: the ones
+    // held from before are void.
+    if (!st.in_global_frame) {
+      context.excluded.insert(id);
+      continue;
+    }
     if (std::find(st.frame_ancestors.begin(), st.frame_ancestors.end(), self) !=
             st.frame_ancestors.end() ||
         (recheck && (StrongerRoot(own_root, {st.frame_root, st.frame_root_support}) ||

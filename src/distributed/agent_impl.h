@@ -79,6 +79,11 @@ struct Agent::Impl {
   uint32_t frame_revisit = 0;
   uint32_t frame_epoch = 0;
   std::map<RobotId, uint32_t> peer_epochs;
+  // Robots of frame_parents that re-aligned (a new frame_epoch) and whose new poses have not
+  // arrived yet; once they have, the frame derived from their old poses is void and this robot
+  // leaves the global frame at its next idle tick (leave_frame) to initialize again.
+  std::set<RobotId> moved_parents;
+  bool leave_frame = false;
   RobotId frame_root;  // see StatusMsg::frame_root
   uint32_t frame_root_support = 0;
   double last_status_s = kNever;
@@ -113,6 +118,7 @@ struct Agent::Impl {
   void BroadcastStatus(double now);
   void SendPublicPoses(double now, bool force);
   void TryFrameInit();
+  void LeaveFrame();
   void UpdateAncestors();
   // The strongest (or weakest) frame root among `robots` in the global frame as their last
   // status gives it (robot 0's is itself); nullopt when none is known.

@@ -208,5 +208,48 @@ TEST_F(Recheck, AnIndependentFrameNeedsTheMarginToMove) {
   EXPECT_LT(FrameErrorM(), 0.5);
 }
 
+// Robot 1's frame comes through robot 2 (loop closures at 3 places, so robot 2 is a parent it
+// cannot do without) and is also supported by robot 3 (2 places); both publish poses 60 m off
+// (aligned on the same look-alike stretch). Robot 2 then re-aligns: robot 1 leaves its frame,
+// which came from robot 2's old poses, and initializes again. A re-check alone would keep it:
+// robot 3's 2 places still support the old frame, and 3 is not realign_margin (2) more than 2.
+TEST_F(Recheck, ARobotLeavesAFrameWhoseParentReAligned) {
+  constexpr double kOffM = 60.0;  // far enough that no wrong candidate agrees with the true frame
+  auto publish = [&](uint32_t robot, uint32_t epoch, double offset_m) {
+    StatusMsg status;
+    status.robot = RobotId(robot);
+    status.in_global_frame = true;
+    status.frame_root = RobotId(0);
+    status.frame_epoch = epoch;
+    agent_.Handle({RobotId(robot), RobotId(1), status}, now_s_);
+    PublicPosesMsg poses;
+    poses.robot = RobotId(robot);
+    poses.in_global_frame = true;
+    for (uint64_t j = 0; j < 80; ++j)
+      poses.poses.push_back({GlobalPoseId(robot, j), Corridor::At(double(j) + offset_m)});
+    agent_.Handle({RobotId(robot), RobotId(1), poses}, now_s_);
+  };
+  auto loop_closures = [&](uint32_t robot, const std::vector<uint64_t>& own) {
+    for (uint64_t i : own) {
+      Measurement m;
+      m.from = GlobalPoseId(1, i);
+      m.to = GlobalPoseId(robot, i);
+      m.information = Corridor::Information(0.1, 0.02);
+      ASSERT_TRUE(agent_.AddMeasurement(m).ok());
+    }
+  };
+  publish(2, 0, kOffM);
+  publish(3, 0, kOffM);
+  loop_closures(2, {0, 15, 30});
+  loop_closures(3, {45, 57});
+  agent_.Tick(now_s_ += 1.0);
+  ASSERT_TRUE(agent_.in_global_frame());
+  EXPECT_NEAR(FrameErrorM(), kOffM, 0.5);
+  publish(2, 1, 0.0);  // robot 2 re-aligned: a new epoch, then its new poses
+  agent_.Tick(now_s_ += 1.0);
+  EXPECT_TRUE(agent_.in_global_frame());
+  EXPECT_LT(FrameErrorM(), 0.5);
+}
+
 }  // namespace
 }  // namespace chorus::distributed
