@@ -265,6 +265,11 @@ void Agent::Impl::OnStatus(const StatusMsg& m, double now) {
     frame_data_changed = true;
     if (in_global && frame_parents.count(m.robot)) moved_parents.insert(m.robot);
   }
+  // A robot that says it is outside the global frame (it left it) has no poses in it: the ones
+  // held from before are void. (Not an exclusion by status: a status can be older than the
+  // poses that came with a later one over another topic.)
+  if (!m.in_global_frame)
+    std::erase_if(global_neighbor_poses, [&](const auto& kv) { return kv.first.robot == m.robot; });
   peer_epochs[m.robot] = m.frame_epoch;
   if (frame_parents.count(m.robot)) UpdateAncestors();
   if (frame_support.count(m.robot)) UpdateRoot();
@@ -408,12 +413,6 @@ void Agent::Impl::TryFrameInit() {
   for (const auto& [id, peer] : peers) {
     if (!peer.has_status || id == RobotId(0)) continue;
     const StatusMsg& st = peer.status;
-    // A robot outside the global frame (not yet in it, or left it) has no poses in it: the ones
-    // held from before are void.
-    if (!st.in_global_frame) {
-      context.excluded.insert(id);
-      continue;
-    }
     if (std::find(st.frame_ancestors.begin(), st.frame_ancestors.end(), self) !=
             st.frame_ancestors.end() ||
         (recheck && (StrongerRoot(own_root, {st.frame_root, st.frame_root_support}) ||

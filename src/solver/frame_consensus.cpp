@@ -48,8 +48,13 @@ const char* ToString(FrameAcceptance a) {
 }
 
 FrameAcceptance AcceptFrame(size_t inliers, size_t independent, size_t competitor_inliers,
-                            const FrameHypothesisRules& rules, bool single_revisit) {
-  if (independent >= size_t(std::max(rules.min_inliers, 0))) return FrameAcceptance::kIndependent;
+                            const FrameHypothesisRules& rules, bool single_revisit,
+                            size_t competitor_independent) {
+  if (independent >= size_t(std::max(rules.min_inliers, 0))) {
+    if (independent >= competitor_independent + size_t(std::max(rules.min_independent_margin, 0)))
+      return FrameAcceptance::kIndependent;
+    return FrameAcceptance::kRejected;  // a near-equal rival: the evidence does not decide yet
+  }
   if (single_revisit && rules.single_revisit_min_inliers > 0 &&
       inliers >= size_t(rules.single_revisit_min_inliers) &&
       double(competitor_inliers) <= rules.single_revisit_max_competitor_ratio * double(inliers))
@@ -99,7 +104,8 @@ Result<FrameConsensus> EvaluateFrameHypotheses(const std::vector<ConsensusCandid
     if (out.seeded[k].Beats(out.competitor)) out.competitor = out.seeded[k];
   }
   out.acceptance = AcceptFrame(out.best.members.size(), out.best.independent,
-                               out.competitor.members.size(), rules, true);
+                               out.competitor.members.size(), rules, true,
+                               out.competitor.independent);
   return out;
 }
 

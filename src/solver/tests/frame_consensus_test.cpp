@@ -85,6 +85,14 @@ TEST(FrameConsensus, AcceptanceRules) {
   FrameHypothesisRules off = r;
   off.single_revisit_min_inliers = 0;
   EXPECT_EQ(AcceptFrame(9, 1, 0, off, true), FrameAcceptance::kRejected);
+  // With min_independent_margin (off by default) independent evidence needs that many more
+  // independent members than the competitor.
+  EXPECT_EQ(AcceptFrame(20, 8, 15, r, true, 8), FrameAcceptance::kIndependent);
+  FrameHypothesisRules margin = r;
+  margin.min_independent_margin = 2;
+  EXPECT_EQ(AcceptFrame(20, 8, 15, margin, true, 8), FrameAcceptance::kRejected);
+  EXPECT_EQ(AcceptFrame(20, 5, 15, margin, true, 4), FrameAcceptance::kRejected);
+  EXPECT_EQ(AcceptFrame(20, 6, 15, margin, true, 4), FrameAcceptance::kIndependent);
   EXPECT_STREQ(ToString(FrameAcceptance::kSingleRevisit), "single_revisit");
 }
 

@@ -46,6 +46,13 @@ struct FrameHypothesisRules {
   // single_revisit_max_competitor_ratio of them. 0: off.
   int single_revisit_min_inliers = 4;
   double single_revisit_max_competitor_ratio = 0.25;
+  // Independent acceptance also needs this many more independent members than the strongest
+  // competing hypothesis (a different frame): near-equal rivals mean the evidence does not
+  // decide yet (online, paper-size tunnels: robots accepted at 8 against 8, or 4 against 3,
+  // were among those placed tens of metres off). 0: off, the default: with 2, the paper-size
+  // tunnels seed-1 Distance run still placed one robot 73 m off (accepted at 12 against 10), and
+  // small teams wait for evidence they never get (6 distributed tests' missions); not tuned yet.
+  int min_independent_margin = 0;
 };
 
 // Members of `set` (indices into `candidates`) that count as independent under `rules`.
@@ -79,10 +86,12 @@ enum class FrameAcceptance {
 const char* ToString(FrameAcceptance a);  // "rejected", "independent", "single_revisit"
 
 // The rules applied to a best hypothesis with `inliers` members, `independent` of them
-// independent, and a competitor with `competitor_inliers` members. `single_revisit`: whether the
-// single-revisit rule applies at all (FrameAlignment::kConsensus; kAveraging has no competitor).
+// independent, and a competitor with `competitor_inliers` members, `competitor_independent` of
+// them independent. `single_revisit`: whether the single-revisit rule applies at all
+// (FrameAlignment::kConsensus; kAveraging has no competitor).
 FrameAcceptance AcceptFrame(size_t inliers, size_t independent, size_t competitor_inliers,
-                            const FrameHypothesisRules& rules, bool single_revisit);
+                            const FrameHypothesisRules& rules, bool single_revisit,
+                            size_t competitor_independent = 0);
 
 // FrameAlignment::kConsensus over the candidates of one robot.
 struct FrameConsensus {
