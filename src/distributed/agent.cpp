@@ -59,12 +59,7 @@ Status Agent::SetGraph(const PoseGraph& graph, bool in_global_frame) {
   s.odometry.clear();
   s.local_poses.clear();
   for (const auto& [id, node] : s.graph.poses) s.local_poses[id] = node.T_world_body;
-  s.frame_parents.clear();
-  s.frame_support.clear();
-  s.frame_revisit = 0;
-  s.frame_ancestors.clear();
-  s.frame_root = s.in_global ? RobotId(0) : s.self;
-  s.frame_root_support = 0;
+  s.ClearFrameState();
   s.gate_decisions.clear();
   double path = 0.0;
   const Pose3* prev = nullptr;
@@ -313,6 +308,22 @@ void Agent::Impl::OnPublicPoses(const PublicPosesMsg& m, double now) {
   if (moved_parents.erase(m.robot) && in_global) leave_frame = true;
 }
 
+void Agent::Impl::ClearFrameState() {
+  frame_support.clear();
+  frame_parents.clear();
+  frame_ancestors.clear();
+  frame_revisit = 0;
+  frame_root = in_global ? RobotId(0) : self;
+  frame_root_support = 0;
+}
+
+void Agent::Impl::VoidEstimate() {
+  // The old estimate is void: so are the gate decisions taken against it and the anchor.
+  ++frame_epoch;
+  gate_decisions.clear();
+  anchor_value.reset();
+}
+
 void Agent::Impl::LeaveFrame() {
   leave_frame = false;
   moved_parents.clear();
@@ -320,16 +331,8 @@ void Agent::Impl::LeaveFrame() {
   std::string parents;
   for (RobotId r : frame_parents) parents.append(" ").append(std::to_string(r.value()));
   in_global = false;
-  frame_support.clear();
-  frame_parents.clear();
-  frame_ancestors.clear();
-  frame_revisit = 0;
-  frame_root = self;
-  frame_root_support = 0;
-  // Its old poses are void for the peers (they drop gate decisions on the epoch change).
-  ++frame_epoch;
-  gate_decisions.clear();
-  anchor_value.reset();
+  ClearFrameState();
+  VoidEstimate();  // the peers drop their gate decisions on the epoch change too
   ++graph_version;
   ++poses_version;
   frame_data_changed = true;
@@ -467,12 +470,7 @@ void Agent::Impl::TryFrameInit() {
       est->acceptance == FrameAcceptance::kSingleRevisit ? uint32_t(est->inliers) : 0;
   UpdateAncestors();
   UpdateRoot();
-  if (recheck) {
-    // The old estimate is void: so are the gate decisions taken against it and the anchor.
-    ++frame_epoch;
-    gate_decisions.clear();
-    anchor_value.reset();
-  }
+  if (recheck) VoidEstimate();
   in_global = true;
   ++graph_version;
   ++poses_version;

@@ -119,6 +119,10 @@ struct Agent::Impl {
   void SendPublicPoses(double now, bool force);
   void TryFrameInit();
   void LeaveFrame();
+  // Stage 1 state back to "no accepted frame" (root: robot 0 in the global frame, else self).
+  void ClearFrameState();
+  // A new frame epoch: gate decisions and the anchor taken against the old estimate are void.
+  void VoidEstimate();
   void UpdateAncestors();
   // The strongest (or weakest) frame root among `robots` in the global frame as their last
   // status gives it (robot 0's is itself); nullopt when none is known.
