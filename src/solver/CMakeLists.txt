@@ -2,7 +2,7 @@
 chorus_add_library(solver
   SOURCES robust_kernel.cpp between_residual.cpp gauge.cpp ceres_problem.cpp chordal_system.cpp
           chordal.cpp
-          gnc_loop.cpp robust_init.cpp frame_candidate.cpp frame_consensus.cpp pose_graph_solver.cpp pose_averaging.cpp
+          gnc_loop.cpp robust_init.cpp team_frames.cpp frame_candidate.cpp frame_consensus.cpp pose_graph_solver.cpp pose_averaging.cpp
   DEPS chorus::graph chorus::geometry chorus::common Eigen3::Eigen
   PRIVATE_DEPS Ceres::ceres)
 

@@ -27,20 +27,13 @@
 #include "chorus/graph/pose_graph.h"
 #include "chorus/solver/frame_consensus.h"
 #include "chorus/solver/pose_graph_solver.h"
+#include "chorus/solver/team_frames.h"
 
 namespace chorus::solver_internal {
 
 struct RobustInitReport {
-  // Per robot in the order aligned (the first one is the reference): candidates, inliers.
-  struct Robot {
-    RobotId robot;
-    size_t candidates = 0;
-    size_t inliers = 0;
-    bool aligned = false;  // false: left in its own odometry frame (too few inliers)
-    size_t independent = 0;  // inliers at distinct places (FrameAlignment::kConsensus)
-    FrameAcceptance acceptance = FrameAcceptance::kRejected;  // the reference: kRejected
-  };
-  std::vector<Robot> robots;
+  // Per robot in the order aligned (the first one is the reference), then those left out.
+  std::vector<TeamFrameRobot> robots;
   // Candidates the frame averaging rejected, over all robots aligned.
   size_t num_rejected_candidates = 0;
   // Per measurement: whether it agrees with the initial estimate within the drift model (the
