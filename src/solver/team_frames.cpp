@@ -1,6 +1,9 @@
 #include "chorus/solver/team_frames.h"
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <functional>
+#include <limits>
 #include <sstream>
 
 #include "chorus/common/log.h"
@@ -40,6 +43,8 @@ std::string TeamFrames::Describe() const {
 }
 
 namespace {
+
+constexpr size_t kStrongest = std::numeric_limits<size_t>::max();
 
 // The frame of one robot from its loop closures with the robots of a set of frames.
 struct Estimate {
@@ -178,6 +183,22 @@ Result<TeamFrames> AlignTeamFrames(const TeamFrameInput& in, const RobustInitOpt
       }
       return result;
     };
+    // The weakest link of a robot's frame (stage 1's frame root): the members of the single
+    // revisit it hangs on, or kStrongest when every link back to the reference had independent
+    // evidence; redundant support hangs on the strongest supporter.
+    std::set<RobotId> visiting;
+    std::function<size_t(RobotId)> root = [&](RobotId q) -> size_t {
+      if (q == in.reference) return kStrongest;
+      auto it = accepted.find(q);
+      if (it == accepted.end() || visiting.count(q)) return 0;
+      visiting.insert(q);
+      size_t best = 0;
+      for (RobotId s : it->second.support_robots) best = std::max(best, root(s));
+      if (it->second.acceptance == FrameAcceptance::kSingleRevisit)
+        best = std::min(best, it->second.average.inliers.size());
+      visiting.erase(q);
+      return best;
+    };
     std::set<RobotId> moved_from;  // robots whose frame depends on one that moved
     for (int pass = 0; pass < 3; ++pass) {
       bool moved = false;
@@ -188,9 +209,12 @@ Result<TeamFrames> AlignTeamFrames(const TeamFrameInput& in, const RobustInitOpt
         const bool dependant = moved_from.count(r) > 0;
         if (it->second.acceptance != FrameAcceptance::kSingleRevisit && !dependant) continue;
         const std::set<RobotId> excluded = through(r);
+        // A robot hanging on a revisit counts only robots on stronger roots: two robots on
+        // rival revisits (one of them aliased) would otherwise pull each other into their frames.
+        const size_t own_root = root(r);
         std::map<RobotId, Pose3> frames;
         for (const auto& [q, T] : T_world_local)
-          if (!excluded.count(q)) frames[q] = T;
+          if (!excluded.count(q) && (own_root == kStrongest || root(q) > own_root)) frames[q] = T;
         CHORUS_ASSIGN_OR_RETURN(Estimate e, aligner.Run(r, frames));
         moved_from.erase(r);
         if (!(e.acceptance == FrameAcceptance::kIndependent ||
