@@ -23,6 +23,7 @@ struct Args {
   int max_iterations = 100;
   double function_tolerance = 1e-6;
   double max_time_s = 600.0;
+  bool init_only = false;
 };
 
 nlohmann::json SummaryJson(const Args& a, const SolveResult& r) {
@@ -128,6 +129,8 @@ std::function<int()> Setup(CLI::App& sub) {
                  "LM stops below this relative cost decrease")
       ->capture_default_str();
   sub.add_option("--max-time", a->max_time_s, "wall-clock limit in seconds")->capture_default_str();
+  sub.add_flag("--init-only", a->init_only,
+               "write the initial guess (--init) to -o / --tum-dir and stop (no solve, no JSON)");
   return [a]() -> int {
     SolverOptions o;
     if (!FromString(a->robust, &o.robust))
@@ -146,6 +149,15 @@ std::function<int()> Setup(CLI::App& sub) {
       return Fail("optimize", "nothing to write: give -o OUT, --json PATH or --tum-dir DIR");
     auto graph = ReadPoseGraph(a->graph);
     if (!graph.ok()) return Fail("optimize", graph.status().ToString());
+    if (a->init_only) {
+      if (!a->json.empty()) return Fail("optimize", "--init-only writes no --json summary");
+      SolveResult init;
+      init.graph = *graph;
+      if (Status st = InitializePoses(&init.graph, o.init, o.robust_init); !st.ok())
+        return Fail("optimize", a->graph + ": initialization: " + st.ToString());
+      if (Status st = WriteOutputs(*a, init); !st.ok()) return Fail("optimize", st.ToString());
+      return 0;
+    }
     auto result = SolvePoseGraph(*graph, o);
     if (!result.ok()) return Fail("optimize", a->graph + ": " + result.status().ToString());
     PrintTable(*result);
