@@ -70,6 +70,12 @@ Status Agent::SetGraph(const PoseGraph& graph, bool in_global_frame) {
     prev = &T;
   }
   s.RebuildEdgeIndex();
+  s.placed = in_global_frame && s.self != RobotId(0);
+  std::erase_if(s.team_loops, [&](const auto& kv) {
+    return kv.first.from.robot == s.self || kv.first.to.robot == s.self;
+  });
+  std::erase_if(s.team_anchors, [&](const auto& kv) { return kv.first.robot == s.self; });
+  for (const Measurement& m : s.graph.measurements) s.AddTeamEvidence(m);
   ++s.graph_version;
   ++s.poses_version;
   return Status::Ok();
@@ -124,6 +130,7 @@ Status Agent::AddMeasurement(const Measurement& m) {
   s.graph.measurements.push_back(m);
   s.RebuildEdgeIndex();
   if (m.IsInterRobot()) s.frame_data_changed = true;  // new evidence for stage 1
+  s.AddTeamEvidence(m);
   // A loop closure with a robot outside the global frame is in no round's problem (rounds join
   // robots in the global frame): the graph changes for rounds once that robot joins (OnStatus).
   const RobotId other = m.from.robot == s.self ? m.to.robot : m.from.robot;
@@ -141,10 +148,19 @@ void Agent::SetReachable(const std::set<RobotId>& robots, double now_s) {
   Impl& s = *impl_;
   std::set<RobotId> r = robots;
   r.erase(s.self);
+  for (RobotId p : s.reachable)
+    if (!r.count(p)) s.unreachable_since[p] = now_s;
   for (RobotId p : r)
     if (!s.reachable.count(p)) {
       s.poses_sent.erase(p);  // newly reachable: resend
       s.reachable_since[p] = now_s;
+      // Gone and back at the same instant: the peer restarted (BackendLink) and lost the team
+      // evidence it had (flaps lose nothing: the stream is reliable).
+      auto gone = s.unreachable_since.find(p);
+      if (gone != s.unreachable_since.end() && gone->second == now_s) {
+        s.peer_loops.erase(p);
+        s.peer_anchors.erase(p);
+      }
     }
   s.reachable = std::move(r);
   s.CheckRoundTimeouts(now_s);
@@ -170,6 +186,7 @@ void Agent::Handle(const Envelope& e, double now_s) {
           else if constexpr (std::is_same_v<T, ReportMsg>) s.OnReport(m, now_s);
           else if constexpr (std::is_same_v<T, CommandMsg>) s.OnCommand(m, now_s);
           else if constexpr (std::is_same_v<T, WeightsMsg>) s.OnWeights(m);
+          else if constexpr (std::is_same_v<T, FrameEvidenceMsg>) s.OnFrameEvidence(m);
         },
         e.message);
   }
@@ -182,12 +199,22 @@ void Agent::Tick(double now_s) {
   if (now_s - s.last_status_s >= s.options.status_period_s) {
     s.BroadcastStatus(now_s);
     s.SendPublicPoses(now_s, false);
+    if (s.options.frame_init.team) s.SendTeamEvidence();
     s.last_status_s = now_s;
   }
-  if (s.leave_frame && s.role == Role::kIdle) s.LeaveFrame();
-  if (s.frame_data_changed && s.role == Role::kIdle && s.self != RobotId(0) &&
-      (!s.in_global || s.options.frame_init.recheck))
-    s.TryFrameInit();
+  if (s.options.frame_init.team) {
+    // A robot outside the global frame tries on every status period, to join at once.
+    const double period = s.in_global ? s.options.frame_init.team_period_s
+                                      : s.options.status_period_s;
+    if (s.team_changed && s.role == Role::kIdle && s.self != RobotId(0) && !s.placed &&
+        now_s - s.last_team_s >= period)
+      s.AlignTeam(now_s);
+  } else {
+    if (s.leave_frame && s.role == Role::kIdle) s.LeaveFrame();
+    if (s.frame_data_changed && s.role == Role::kIdle && s.self != RobotId(0) &&
+        (!s.in_global || s.options.frame_init.recheck))
+      s.TryFrameInit();
+  }
   s.CheckRoundTimeouts(now_s);
   if (s.role == Role::kIdle) s.MaybePropose(now_s);
   s.compute_s += t.ElapsedSeconds();
@@ -283,7 +310,9 @@ void Agent::Impl::OnPublicPoses(const PublicPosesMsg& m, double now) {
   for (size_t k = 0; k < m.odometry.size(); ++k) neighbor_odometry[m.poses[k].first] = m.odometry[k];
   peers[m.robot].last_seen_s = now;
   if (m.round_id != 0) {
-    if ((role != Role::kMember) || m.round_id != round.id)
+    // A member that got the round's start before this robot sends its ghosts at once: they may
+    // arrive while this robot still waits for the start (reserved), and are kept for it.
+    if ((role != Role::kMember && role != Role::kReserved) || m.round_id != round.id)
       return Drop("public poses for round " + std::to_string(m.round_id) + " not joined");
     for (const auto& [id, T] : m.poses) round.ghosts[id] = T;
     round.ghosts_received.insert(m.robot);
@@ -324,20 +353,22 @@ void Agent::Impl::VoidEstimate() {
   anchor_value.reset();
 }
 
-void Agent::Impl::LeaveFrame() {
+void Agent::Impl::LeaveFrame(const std::string& why) {
   leave_frame = false;
   moved_parents.clear();
   if (!in_global || self == RobotId(0)) return;
-  std::string parents;
-  for (RobotId r : frame_parents) parents.append(" ").append(std::to_string(r.value()));
+  std::string reason = why;
+  if (reason.empty()) {
+    reason = "robots it was aligned through re-aligned:";
+    for (RobotId r : frame_parents) reason.append(" ").append(std::to_string(r.value()));
+  }
   in_global = false;
   ClearFrameState();
   VoidEstimate();  // the peers drop their gate decisions on the epoch change too
   ++graph_version;
   ++poses_version;
   frame_data_changed = true;
-  Log().info("robot {}: left the global frame (robots it was aligned through re-aligned:{})",
-             self.value(), parents);
+  Log().info("robot {}: left the global frame ({})", self.value(), reason);
 }
 
 void Agent::Impl::OnWeights(const WeightsMsg& m) {

@@ -84,6 +84,18 @@ struct Agent::Impl {
   // leaves the global frame at its next idle tick (leave_frame) to initialize again.
   std::set<RobotId> moved_parents;
   bool leave_frame = false;
+  // Team alignment (FrameInitOptions::team; agent_team.cpp): the evidence held (own and
+  // gossiped), what each peer is known to hold (it sent it, or was sent it: the stream is
+  // reliable), when the team was last aligned, and whether SetGraph placed this robot in the
+  // global frame (it keeps that frame).
+  std::map<EdgeKey, Measurement> team_loops;
+  std::map<GlobalPoseId, FrameEvidenceMsg::Anchor> team_anchors;
+  std::map<RobotId, std::set<EdgeKey>> peer_loops;
+  std::map<RobotId, std::set<GlobalPoseId>> peer_anchors;
+  std::map<RobotId, double> unreachable_since;
+  bool team_changed = false;
+  double last_team_s = kNever;
+  bool placed = false;
   RobotId frame_root;  // see StatusMsg::frame_root
   uint32_t frame_root_support = 0;
   double last_status_s = kNever;
@@ -93,6 +105,7 @@ struct Agent::Impl {
   Round round;
   double role_since_s = kNever;
   double last_round_end_s = kNever;
+  double last_restart_s = kNever;  // of the last restart round this robot led
   uint64_t round_counter = 0;
   std::map<RobotId, uint64_t> versions_at_last_round;  // members' graph versions
   std::optional<Pose3> anchor_value;  // own first pose after the last round with robot 0
@@ -118,7 +131,9 @@ struct Agent::Impl {
   void BroadcastStatus(double now);
   void SendPublicPoses(double now, bool force);
   void TryFrameInit();
-  void LeaveFrame();
+  // Leaves the global frame to initialize again; `why` is logged (default: the robots it was
+  // aligned through re-aligned).
+  void LeaveFrame(const std::string& why = "");
   // Stage 1 state back to "no accepted frame" (root: robot 0 in the global frame, else self).
   void ClearFrameState();
   // A new frame epoch: gate decisions and the anchor taken against the old estimate are void.
@@ -134,13 +149,23 @@ struct Agent::Impl {
   void OnPublicPoses(const PublicPosesMsg& m, double now);
   void OnWeights(const WeightsMsg& m);
 
+  // agent_team.cpp
+  void AddTeamEvidence(const Measurement& m);
+  void SendTeamEvidence();
+  void OnFrameEvidence(const FrameEvidenceMsg& m);
+  void AlignTeam(double now);
+  // Takes frame T_world_local (and the estimate it implies), as a first alignment or a
+  // re-alignment; `how` is logged.
+  void TakeFrame(const Pose3& T, const std::string& how);
+
   // agent_round.cpp
   void MaybePropose(double now);
   void OnProposal(const RoundProposalMsg& m, double now);
   void OnReply(const RoundReplyMsg& m, double now);
   void StartRound(double now);
   void OnRoundStart(const RoundStartMsg& m, double now);
-  void EnterRound(uint64_t id, RobotId leader, const std::set<RobotId>& members, double now);
+  void EnterRound(uint64_t id, RobotId leader, const std::set<RobotId>& members, double now,
+                  bool from_initial);
   void MaybeBuildProblem(double now);
   void OnReport(ReportMsg m, double now);
   void OnCommand(const CommandMsg& m, double now);

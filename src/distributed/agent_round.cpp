@@ -103,6 +103,17 @@ void Agent::Impl::StartRound(double now) {
   start.leader = self;
   start.round_id = round.id;
   start.members.assign(members.begin(), members.end());
+  // A restart round needs the whole frame: a cluster's solution from the stage 1 estimate would
+  // ignore the loop closures with the robots outside it (robots not heard of for a restart
+  // period, dead or far away, do not count).
+  bool whole = members.count(RobotId(0)) > 0;
+  for (const auto& [id, peer] : peers)
+    if (peer.has_status && peer.status.in_global_frame && !members.count(id) &&
+        now - peer.last_seen_s < options.restart_period_s)
+      whole = false;
+  start.from_initial = whole && options.restart_period_s > 0.0 &&
+                       now - last_restart_s >= options.restart_period_s;
+  if (start.from_initial) last_restart_s = now;
   for (RobotId r : members)
     if (r != self) Send(r, start);
   // Decliners and the silent get an empty start: they are not in this round.
@@ -123,7 +134,7 @@ void Agent::Impl::StartRound(double now) {
   versions_at_last_round.clear();
   for (RobotId r : members)
     versions_at_last_round[r] = r == self ? graph_version : peers[r].status.graph_version;
-  EnterRound(id, self, members, now);
+  EnterRound(id, self, members, now, start.from_initial);
 }
 
 void Agent::Impl::OnRoundStart(const RoundStartMsg& m, double now) {
@@ -133,19 +144,32 @@ void Agent::Impl::OnRoundStart(const RoundStartMsg& m, double now) {
     role = Role::kIdle;  // cancelled, or left out
     return;
   }
-  EnterRound(m.round_id, m.leader, {m.members.begin(), m.members.end()}, now);
+  EnterRound(m.round_id, m.leader, {m.members.begin(), m.members.end()}, now, m.from_initial);
 }
 
 void Agent::Impl::EnterRound(uint64_t id, RobotId leader, const std::set<RobotId>& members,
-                             double now) {
+                             double now, bool from_initial) {
+  if (from_initial) {
+    // The stage 1 estimate, and the drift gate decided against it (as the centralized solver
+    // does on every solve).
+    for (auto& [pid, node] : graph.poses) node.T_world_body = T_world_local * local_poses.at(pid);
+    gate_decisions.clear();
+    anchor_value.reset();
+    ++poses_version;
+  }
   role = Role::kMember;
   role_since_s = now;
   round.id = id;
   round.leader = leader;
   round.members = members;
   round.last_activity_s = now;
-  round.ghost_sources = LocalProblem::GhostSources(self, graph, members);
-  for (RobotId sink : LocalProblem::GhostSinks(self, graph, members)) {
+  // Every member sends every other member its ghost poses, even none: a member's graph may hold
+  // a loop closure the other robot does not hold yet, and waiting only for the robots its own
+  // loop closures name stalled a round until the member timeout whenever such a robot held
+  // none with it (those loop closures then wait for the next round: LocalProblem::skipped).
+  round.ghost_sources = members;
+  round.ghost_sources.erase(self);
+  for (RobotId sink : round.ghost_sources) {
     PublicPosesMsg msg;
     msg.round_id = id;
     msg.in_global_frame = true;
@@ -222,6 +246,9 @@ void Agent::Impl::MaybeBuildProblem(double now) {
     return;
   }
   round.problem = std::move(problem).value();
+  if (round.problem->skipped() > 0)
+    Log().debug("robot {}: round {}: {} owned loop closures wait for the other robot to hold them",
+                self.value(), round.id, round.problem->skipped());
   ReportMsg report =
       round.problem->Start(true, kernel.get(), options.gnc.weight_tolerance,
                            options.initial_damping);
@@ -366,9 +393,16 @@ void Agent::Impl::CheckRoundTimeouts(double now) {
     abort.round_id = round.id;
     for (RobotId r : round.members)
       if (r != self && reachable.count(r)) Send(r, abort);
+    std::string silent;
     for (RobotId r : round.members)
-      if (r != self && (!reachable.count(r) || !round.reports.count(r)))
+      if (r != self && (!reachable.count(r) || !round.reports.count(r))) {
         peers[r].status.round_id = 1;  // treat as busy until its next status says otherwise
+        silent.append(" ").append(std::to_string(r.value()));
+        if (!reachable.count(r)) silent.append(" (unreachable)");
+      }
+    Log().info("robot {}: round {}: no answer for {:.1f} s at iteration {} from:{}", self.value(),
+               round.id & 0xffffffffu, now - round.last_activity_s,
+               round.solver ? round.solver->iterations() : 0u, silent);
     EndRound(round.problem ? &abort : nullptr, RoundStopReason::kPeerLost, now);
     return;
   }

@@ -84,6 +84,7 @@ pb::Message ToProto(const Message& message) {
           p->set_leader(m.leader.value());
           p->set_round_id(m.round_id);
           PutMembers(m.members, p->mutable_members());
+          p->set_from_initial(m.from_initial);
         } else if constexpr (std::is_same_v<T, ReportMsg>) {
           auto* p = out.mutable_report();
           p->set_robot(m.robot.value());
@@ -127,6 +128,21 @@ pb::Message ToProto(const Message& message) {
             Put(key.to, p->mutable_to());
             p->add_ordinal(key.ordinal);
             p->add_weight(w);
+          }
+        } else if constexpr (std::is_same_v<T, FrameEvidenceMsg>) {
+          auto* p = out.mutable_frame_evidence();
+          p->set_robot(m.robot.value());
+          for (const Measurement& l : m.loops) {
+            Put(l.from, p->mutable_loop_from());
+            Put(l.to, p->mutable_loop_to());
+            Put(l.T_from_to, p->mutable_loop_poses());
+            for (int r = 0; r < 6; ++r)
+              for (int c = r; c < 6; ++c) p->add_loop_information(l.information(r, c));
+          }
+          for (const auto& a : m.anchors) {
+            Put(a.id, p->mutable_anchor_ids());
+            Put(a.T_local, p->mutable_anchor_poses());
+            p->add_anchor_path(a.path_length_m);
           }
         }
       },
@@ -286,6 +302,7 @@ Result<Message> Decode(const std::string& bytes, size_t max_bytes) {
       m.leader = RobotId(p.start().leader());
       m.round_id = p.start().round_id();
       m.members = GetMembers(p.start().members());
+      m.from_initial = p.start().from_initial();
       return Message(m);
     }
     case pb::Message::kReport: {
@@ -354,6 +371,49 @@ Result<Message> Decode(const std::string& bytes, size_t max_bytes) {
         const double w = s.weight(int(k));
         if (!(w >= 0.0 && w <= 1.0)) return Bad("weights", "weight outside [0, 1]");
         m.weights.push_back({EdgeKey{from[k], to[k], s.ordinal(int(k))}, w});
+      }
+      return Message(m);
+    }
+    case pb::Message::kFrameEvidence: {
+      const auto& s = p.frame_evidence();
+      FrameEvidenceMsg m;
+      m.robot = RobotId(s.robot());
+      CHORUS_ASSIGN_OR_RETURN(std::vector<GlobalPoseId> from, Get(s.loop_from(), "frame evidence"));
+      CHORUS_ASSIGN_OR_RETURN(std::vector<GlobalPoseId> to, Get(s.loop_to(), "frame evidence"));
+      if (from.size() != to.size() || size_t(s.loop_poses_size()) != 7 * from.size() ||
+          size_t(s.loop_information_size()) != 21 * from.size())
+        return Bad("frame evidence", "loop closure arrays differ in length");
+      if (!AllFinite(s.loop_poses()) || !UnitQuaternions(s.loop_poses()) ||
+          !AllFinite(s.loop_information()))
+        return Bad("frame evidence", "non-finite loop closure or non-unit quaternion");
+      for (size_t k = 0; k < from.size(); ++k) {
+        Measurement l;
+        l.from = from[k];
+        l.to = to[k];
+        if (!l.IsInterRobot())
+          return Bad("frame evidence", "loop closure " + l.from.ToString() + " -> " +
+                                           l.to.ToString() + " is not between two robots");
+        l.T_from_to = GetPose(s.loop_poses(), int(k));
+        const double* d = s.loop_information().data() + 21 * k;
+        for (int r = 0, i = 0; r < 6; ++r)
+          for (int c = r; c < 6; ++c, ++i) l.information(r, c) = l.information(c, r) = d[i];
+        std::string why;
+        if (!IsValidInformation(l.information, &why))
+          return Bad("frame evidence", "loop closure " + l.from.ToString() + " -> " +
+                                           l.to.ToString() + ": " + why);
+        m.loops.push_back(l);
+      }
+      CHORUS_ASSIGN_OR_RETURN(std::vector<GlobalPoseId> ids, Get(s.anchor_ids(), "frame evidence"));
+      if (size_t(s.anchor_poses_size()) != 7 * ids.size() || size_t(s.anchor_path_size()) != ids.size())
+        return Bad("frame evidence", "anchor arrays differ in length");
+      if (!AllFinite(s.anchor_poses()) || !UnitQuaternions(s.anchor_poses()) ||
+          !AllFinite(s.anchor_path()))
+        return Bad("frame evidence", "non-finite anchor pose or non-unit quaternion");
+      for (size_t k = 0; k < ids.size(); ++k) {
+        const double path = s.anchor_path(int(k));
+        if (path < 0.0)
+          return Bad("frame evidence", "anchor " + ids[k].ToString() + " has a negative path length");
+        m.anchors.push_back({ids[k], GetPose(s.anchor_poses(), int(k)), path});
       }
       return Message(m);
     }

@@ -28,24 +28,6 @@ std::vector<EdgeKey> EdgeKeys(const PoseGraph& graph) {
   return keys;
 }
 
-std::set<RobotId> LocalProblem::GhostSources(RobotId self, const PoseGraph& graph,
-                                             const std::set<RobotId>& members) {
-  std::set<RobotId> out;
-  for (const Measurement& m : graph.measurements)
-    if (m.IsInterRobot() && Included(self, m, members) && Owns(self, m))
-      out.insert(m.from.robot == self ? m.to.robot : m.from.robot);
-  return out;
-}
-
-std::set<RobotId> LocalProblem::GhostSinks(RobotId self, const PoseGraph& graph,
-                                           const std::set<RobotId>& members) {
-  std::set<RobotId> out;
-  for (const Measurement& m : graph.measurements)
-    if (m.IsInterRobot() && Included(self, m, members) && !Owns(self, m))
-      out.insert(m.from.robot == self ? m.to.robot : m.from.robot);
-  return out;
-}
-
 std::vector<GlobalPoseId> LocalProblem::PosesSharedWith(RobotId self, const PoseGraph& graph,
                                                         RobotId other) {
   std::set<GlobalPoseId> out;
@@ -107,6 +89,16 @@ Result<LocalProblem> LocalProblem::Build(RobotId self, const PoseGraph& graph,
       shared.insert(v);
     }
     if (!Owns(self, m)) continue;
+    // The other robot's ghost poses follow its graph: a loop closure that reached this robot
+    // before it reached the other has no estimate of the other end yet; it waits for the next
+    // round (failing the build would stall this one until the member timeout).
+    if (m.IsInterRobot()) {
+      const GlobalPoseId& other = m.from.robot == self ? m.to : m.from;
+      if (!index.count(other) && !ghosts.count(other)) {
+        ++p.skipped_;
+        continue;
+      }
+    }
     Factor f;
     f.measurement = k;
     f.key = keys[k];

@@ -30,7 +30,9 @@ class LocalProblem {
  public:
   // `graph` holds the robot's own poses (in the global frame) and every measurement touching
   // them; measurements to robots outside `members` are left out. `ghosts` gives the current
-  // poses of other members' poses that owned measurements touch (missing ones are an error).
+  // poses of other members' poses that owned measurements touch; an owned loop closure whose
+  // other end has none (the other robot does not hold it yet) stays out of this problem
+  // (skipped()).
   // `held_out` (empty, or one flag per measurement of `graph`): owned candidates the drift gate
   // found inconsistent with the round's initial estimate; GNC keeps them at weight 0 while
   // mu < 1, as the centralized solver does with its robust initialization's gate.
@@ -40,11 +42,6 @@ class LocalProblem {
                                     std::optional<Prior> prior, int max_elimination_degree,
                                     const std::vector<bool>& held_out = {});
 
-  // Other members whose poses this robot needs as ghosts, and those that need its poses.
-  static std::set<RobotId> GhostSources(RobotId self, const PoseGraph& graph,
-                                        const std::set<RobotId>& members);
-  static std::set<RobotId> GhostSinks(RobotId self, const PoseGraph& graph,
-                                      const std::set<RobotId>& members);
   // Own poses that `other`'s loop closures with this robot touch.
   static std::vector<GlobalPoseId> PosesSharedWith(RobotId self, const PoseGraph& graph,
                                                    RobotId other);
@@ -67,6 +64,8 @@ class LocalProblem {
   // Final weights of owned inter-robot measurements, for the other robot.
   std::map<RobotId, std::vector<std::pair<EdgeKey, double>>> OwnedInterRobotWeights() const;
   size_t num_owned() const { return factors_.size(); }
+  // Owned loop closures left out for want of the other end's ghost.
+  size_t skipped() const { return skipped_; }
 
  private:
   struct Factor {
@@ -102,6 +101,7 @@ class LocalProblem {
   std::vector<Factor> factors_;
   std::optional<std::pair<int, Prior>> prior_;
   int max_elimination_degree_ = 2;
+  size_t skipped_ = 0;
   State current_, previous_;
   uint64_t round_id_ = 0;
 };

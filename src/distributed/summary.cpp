@@ -20,7 +20,8 @@ const char* ToString(RoundStopReason reason) {
 
 const char* MessageName(const Message& message) {
   static const char* names[] = {"status", "public_poses", "proposal", "reply",
-                                "start",  "report",       "command",  "weights"};
+                                "start",  "report",       "command",  "weights",
+                                "frame_evidence"};
   return names[message.index()];
 }
 
@@ -51,6 +52,10 @@ bool FrameInitOptions::IsValid(std::string* why) const {
   if (!(single_revisit_max_competitor_ratio >= 0.0 && single_revisit_max_competitor_ratio <= 1.0))
     return Fail(why, "frame_init.single_revisit_max_competitor_ratio must be in [0, 1]");
   if (realign_margin < 1) return Fail(why, "frame_init.realign_margin must be >= 1");
+  if (!(team_period_s >= 0.0 && std::isfinite(team_period_s)))
+    return Fail(why, "frame_init.team_period_s must be finite and >= 0");
+  if (!(team_realign_m > 0.0 && std::isfinite(team_realign_m)))
+    return Fail(why, "frame_init.team_realign_m must be finite and > 0");
   for (double v : {translation_floor_m, translation_drift, rotation_floor_rad,
                    rotation_drift_rad_per_m})
     if (!(v >= 0.0) || !std::isfinite(v))
@@ -75,6 +80,8 @@ bool BackendOptions::IsValid(std::string* why) const {
   if (!(frame_init_wait_s >= 0.0)) return Fail(why, "frame_init_wait_s must be >= 0");
   if (!(status_period_s > 0.0)) return Fail(why, "status_period_s must be > 0");
   if (!(round_period_s >= 0.0)) return Fail(why, "round_period_s must be >= 0");
+  if (!(restart_period_s >= 0.0 && std::isfinite(restart_period_s)))
+    return Fail(why, "restart_period_s must be finite and >= 0");
   return true;
 }
 

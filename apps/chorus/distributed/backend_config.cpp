@@ -63,6 +63,9 @@ std::vector<Key> Keys(BackendOptions* o) {
              &o->frame_init.single_revisit_max_competitor_ratio),
       Scalar("frame_init.recheck", &o->frame_init.recheck),
       Scalar("frame_init.realign_margin", &o->frame_init.realign_margin),
+      Scalar("frame_init.team", &o->frame_init.team),
+      Scalar("frame_init.team_period_s", &o->frame_init.team_period_s),
+      Scalar("frame_init.team_realign_m", &o->frame_init.team_realign_m),
       Scalar("frame_init.translation_floor_m", &o->frame_init.translation_floor_m),
       Scalar("frame_init.translation_drift", &o->frame_init.translation_drift),
       Scalar("frame_init.rotation_floor_rad", &o->frame_init.rotation_floor_rad),
@@ -98,6 +101,7 @@ std::vector<Key> Keys(BackendOptions* o) {
       Scalar("frame_init_wait_s", &o->frame_init_wait_s),
       Scalar("status_period_s", &o->status_period_s),
       Scalar("round_period_s", &o->round_period_s),
+      Scalar("restart_period_s", &o->restart_period_s),
       Scalar("rounds_only_on_change", &o->rounds_only_on_change),
   };
 }

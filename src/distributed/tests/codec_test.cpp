@@ -113,6 +113,62 @@ TEST(Codec, RejectsBadOdometryAndGncCounts) {
   EXPECT_TRUE(Decode(Encode(r)).ok());
 }
 
+FrameEvidenceMsg SampleEvidence() {
+  FrameEvidenceMsg m;
+  m.robot = RobotId(2);
+  Measurement l;
+  l.from = GlobalPoseId(0, 7);
+  l.to = GlobalPoseId(3, 11);
+  l.T_from_to = Pose3::FromXYYaw(1.0, -2.0, 0.4);
+  l.information = Matrix6d::Identity() * 50.0;
+  l.information(0, 4) = l.information(4, 0) = 3.0;
+  m.loops.push_back(l);
+  m.anchors.push_back({GlobalPoseId(3, 11), Pose3::FromXYYaw(5.0, 6.0, -1.0), 42.5});
+  return m;
+}
+
+TEST(Codec, FrameEvidenceRoundTripsAndRoundStartsSayFromInitial) {
+  const FrameEvidenceMsg m = SampleEvidence();
+  auto back = Decode(Encode(Message(m)));
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  const auto& b = std::get<FrameEvidenceMsg>(*back);
+  EXPECT_EQ(b.robot, RobotId(2));
+  ASSERT_EQ(b.loops.size(), 1u);
+  EXPECT_EQ(b.loops[0].from, m.loops[0].from);
+  EXPECT_EQ(b.loops[0].to, m.loops[0].to);
+  EXPECT_TRUE(b.loops[0].information.isApprox(m.loops[0].information));
+  EXPECT_NEAR(b.loops[0].T_from_to.Yaw(), 0.4, 1e-12);
+  ASSERT_EQ(b.anchors.size(), 1u);
+  EXPECT_EQ(b.anchors[0].id, GlobalPoseId(3, 11));
+  EXPECT_EQ(b.anchors[0].path_length_m, 42.5);
+  EXPECT_NEAR(b.anchors[0].T_local.t.y(), 6.0, 1e-12);
+  EXPECT_STREQ(MessageName(*back), "frame_evidence");
+  RoundStartMsg start;
+  start.from_initial = true;
+  auto sb = Decode(Encode(Message(start)));
+  ASSERT_TRUE(sb.ok());
+  EXPECT_TRUE(std::get<RoundStartMsg>(*sb).from_initial);
+}
+
+TEST(Codec, RejectsBadFrameEvidence) {
+  FrameEvidenceMsg same_robot = SampleEvidence();
+  same_robot.loops[0].to = GlobalPoseId(0, 9);  // not between two robots
+  auto a = Decode(Encode(Message(same_robot)));
+  ASSERT_FALSE(a.ok());
+  EXPECT_NE(a.status().message().find("not between two robots"), std::string::npos);
+  FrameEvidenceMsg singular = SampleEvidence();
+  singular.loops[0].information = Matrix6d::Zero();
+  EXPECT_FALSE(Decode(Encode(Message(singular))).ok());
+  FrameEvidenceMsg nan = SampleEvidence();
+  nan.anchors[0].T_local.t.x() = std::nan("");
+  EXPECT_FALSE(Decode(Encode(Message(nan))).ok());
+  FrameEvidenceMsg negative = SampleEvidence();
+  negative.anchors[0].path_length_m = -1.0;
+  auto n = Decode(Encode(Message(negative)));
+  ASSERT_FALSE(n.ok());
+  EXPECT_NE(n.status().message().find("negative path length"), std::string::npos);
+}
+
 TEST(Codec, RejectsHostileBytes) {
   std::string bytes = Encode(SampleReport());
   EXPECT_FALSE(Decode(bytes.substr(0, bytes.size() / 2)).ok());  // truncated

@@ -109,8 +109,9 @@ TEST(FrameChain, TheRecheckMovesARobotOffAnAliasedStretch) {
   Corridor c(22);
   c.AddAliasedStretch();
   TeamRunOptions run;
+  run.backend.frame_init.team = false;
   run.backend.frame_init.recheck = false;
-  // Without the re-check, robot 2 stays where the aliased stretch put it (first come: robots 1
+  // Per robot without the re-check, robot 2 stays where the aliased stretch put it (first come: robots 1
   // and 2 both hang on one revisit with robot 0 when they are aligned).
   auto stuck = RunTeam(c.graph, run);
   ASSERT_TRUE(stuck.ok()) << stuck.status().ToString();
@@ -118,8 +119,15 @@ TEST(FrameChain, TheRecheckMovesARobotOffAnAliasedStretch) {
   EXPECT_GT(MaxError(stuck->estimate, c.truth, RobotId(2)), 50.0);
   // With it, robot 2 counts robot 1's frame (its root, robot 1's revisit of 6 loop closures, is
   // stronger than its own of 5) and its 30 m shared with robot 1 beat the stretch.
-  run.backend = BackendOptions{};
+  run.backend.frame_init.recheck = true;
   auto fixed = RunTeam(c.graph, run);
+  ASSERT_TRUE(fixed.ok()) << fixed.status().ToString();
+  EXPECT_TRUE(fixed->not_in_global_frame.empty());
+  for (uint32_t robot = 0; robot < 3; ++robot)
+    EXPECT_LT(MaxError(fixed->estimate, c.truth, RobotId(robot)), kDriftM) << "robot " << robot;
+  // The team alignment (the default) weighs all the evidence at once, as the base station does.
+  run.backend = BackendOptions{};
+  fixed = RunTeam(c.graph, run);
   ASSERT_TRUE(fixed.ok()) << fixed.status().ToString();
   EXPECT_TRUE(fixed->not_in_global_frame.empty());
   for (uint32_t robot = 0; robot < 3; ++robot)
@@ -172,7 +180,13 @@ class Recheck : public ::testing::Test {
   double FrameErrorM() const { return (agent_.T_world_local().t - kWorldLocal.t).norm(); }
 
   const Pose3 kWorldLocal{Eigen::Quaterniond::Identity(), Eigen::Vector3d(-7.0, 2.0, 0.0)};
-  Agent agent_{RobotId(1), BackendOptions{}};
+  // The per-robot stage 1 (its re-check rules are what these tests are about).
+  static BackendOptions PerRobot() {
+    BackendOptions o;
+    o.frame_init.team = false;
+    return o;
+  }
+  Agent agent_{RobotId(1), PerRobot()};
   double now_s_ = 0.0;
 };
 

@@ -22,6 +22,7 @@
 
 #include "chorus/geometry/pose.h"
 #include "chorus/graph/ids.h"
+#include "chorus/graph/pose_graph.h"
 #include "chorus/solver/frame_consensus.h"
 
 namespace chorus::distributed {
@@ -65,6 +66,22 @@ struct PublicPosesMsg {
   std::vector<PoseOdometry> odometry;
 };
 
+// Stage 1 with FrameInitOptions::team (the default): the evidence every robot aligns the whole
+// team's frames from, the same way the centralized robust initialization does: inter-robot loop
+// closures (any two robots') and the poses they touch in their own robot's odometry frame. It
+// is gossiped: each robot sends a peer the items that peer has not had from it or sent to it,
+// so evidence crosses the team over robots that meet, and never changes once made.
+struct FrameEvidenceMsg {
+  struct Anchor {
+    GlobalPoseId id;
+    Pose3 T_local;               // in its robot's odometry frame
+    double path_length_m = 0.0;  // odometry path length from its robot's first pose
+  };
+  RobotId robot;
+  std::vector<Measurement> loops;  // inter-robot, not known inliers; weights are not sent
+  std::vector<Anchor> anchors;
+};
+
 struct RoundProposalMsg {
   RobotId leader;
   uint64_t round_id = 0;
@@ -81,6 +98,10 @@ struct RoundStartMsg {
   RobotId leader;
   uint64_t round_id = 0;
   std::vector<RobotId> members;  // those that accepted; the smallest id holds the gauge prior
+  // Every member starts from its stage-1 estimate (its frame applied to its odometry) and
+  // decides its drift gate afresh, instead of from its current estimate
+  // (BackendOptions::restart_period_s).
+  bool from_initial = false;
 };
 
 // A symmetric block-sparse linear system over 6-dof pose increments (H dx = -g).
@@ -169,7 +190,7 @@ struct WeightsMsg {
 };
 
 using Message = std::variant<StatusMsg, PublicPosesMsg, RoundProposalMsg, RoundReplyMsg,
-                             RoundStartMsg, ReportMsg, CommandMsg, WeightsMsg>;
+                             RoundStartMsg, ReportMsg, CommandMsg, WeightsMsg, FrameEvidenceMsg>;
 
 // "status", "public_poses", ... (for logs and per-kind statistics).
 const char* MessageName(const Message& message);

@@ -50,6 +50,24 @@ struct FrameInitOptions {
   // re-check too and drift-gate decisions taken against its old poses are dropped.
   bool recheck = true;
   int realign_margin = 2;
+  // Team alignment (the default; false: the per-robot stage 1 above, with its re-checks). Every
+  // robot gossips the evidence of stage 1, inter-robot loop closures with the odometry-frame
+  // poses they touch (FrameEvidenceMsg), across the team, and aligns the *whole team* from all
+  // of it the way the centralized robust initialization does (solver/team_frames.h: the same
+  // code and rules), starting from the odometry frames every time: a frame is never derived
+  // from neighbours' current estimates, so an early wrong acceptance cannot propagate through
+  // them, and every robot holding the same evidence gets the same frames as the base station.
+  // Online, per-robot stage 1 accepted aliased frames that chained through the team (paper-size
+  // tunnels, Distance: 18-41 m against the base station's 0.77 m).
+  bool team = true;
+  // A team alignment runs when the evidence changed, at most every team_period_s once the robot
+  // is in the global frame (every status period before; it takes up to 0.5 s at paper size,
+  // ~9000 loop closures)...
+  double team_period_s = 10.0;
+  // ...and an aligned robot takes its new frame only when it moves one of its poses by more than
+  // team_realign_m (smaller changes are the same frame, better averaged: stage 2 refines it
+  // without a restart from the odometry).
+  double team_realign_m = 3.0;
   // Robust single-pose averaging (GNC-TLS) settings.
   PoseAveragingOptions averaging;
   // A candidate's uncertainty is the loop closure's, propagated, plus the drift of this robot's
@@ -98,6 +116,13 @@ struct BackendOptions {
   // probability (6 dof) keep weight 0 until the GNC surrogate is TLS-like (mu >= 1).
   bool drift_gate = true;
   double drift_gate_probability = 0.999;
+  // Restart rounds: a leader whose round includes robot 0 and every robot it knows to be in the
+  // global frame starts it from the stage 1 estimate (each member's frame applied to its
+  // odometry, its drift gate decided afresh against that) when at least this long passed since
+  // its last such round, so that the team solves the problem the centralized solver solves,
+  // from the same start (online rounds from the current estimate kept robots that a re-aligned
+  // frame put tens of metres off there: paper-size tunnels, Full, 39 m against 0.77 m). 0: never.
+  double restart_period_s = 10.0;
   // Iterations per round at most (the round then ends with stop reason kIterationLimit).
   int max_iterations_per_round = 1000;
   // Each robot eliminates its private poses (not shared with another robot's factors) whose

@@ -1,0 +1,144 @@
+// Stage 1 by team alignment (FrameInitOptions::team): the evidence is gossiped across the team
+// and every robot aligns the whole team from it with the centralized robust initialization's
+// code (solver/team_frames.h), keeping its own frame from the result.
+#include <algorithm>
+
+#include "agent_impl.h"
+#include "chorus/common/log.h"
+#include "chorus/common/timer.h"
+#include "chorus/solver/team_frames.h"
+
+namespace chorus::distributed {
+namespace {
+
+// Items per evidence message (each loop closure ~250 bytes, each anchor ~80): a backlog goes
+// out over a few status periods instead of one message that holds the stream.
+constexpr size_t kMaxLoopsPerMessage = 256;
+constexpr size_t kMaxAnchorsPerMessage = 512;
+
+EdgeKey KeyOf(const Measurement& m) { return {m.from, m.to, 0}; }
+
+}  // namespace
+
+void Agent::Impl::AddTeamEvidence(const Measurement& m) {
+  if (!m.IsInterRobot()) return;
+  Measurement loop = m;
+  loop.weight = 1.0;
+  team_loops.insert_or_assign(KeyOf(m), loop);
+  const GlobalPoseId& own = m.from.robot == self ? m.from : m.to;
+  auto local = local_poses.find(own);
+  auto odo = odometry.find(own);
+  if (local != local_poses.end() && odo != odometry.end())
+    team_anchors[own] = {own, local->second, odo->second.path_length_m};
+  team_changed = true;
+}
+
+void Agent::Impl::SendTeamEvidence() {
+  for (RobotId p : reachable) {
+    FrameEvidenceMsg msg;
+    msg.robot = self;
+    std::set<EdgeKey>& loops = peer_loops[p];
+    for (const auto& [key, m] : team_loops) {
+      if (msg.loops.size() >= kMaxLoopsPerMessage) break;
+      if (loops.insert(key).second) msg.loops.push_back(m);
+    }
+    std::set<GlobalPoseId>& anchors = peer_anchors[p];
+    for (const auto& [id, a] : team_anchors) {
+      if (msg.anchors.size() >= kMaxAnchorsPerMessage) break;
+      if (anchors.insert(id).second) msg.anchors.push_back(a);
+    }
+    if (!msg.loops.empty() || !msg.anchors.empty()) Send(p, std::move(msg));
+  }
+}
+
+void Agent::Impl::OnFrameEvidence(const FrameEvidenceMsg& m) {
+  for (const Measurement& l : m.loops) {
+    std::string why;
+    if (!l.IsInterRobot() || !l.T_from_to.AllFinite() ||
+        !IsValidInformation(l.information, &why))
+      return Drop("frame evidence from robot " + std::to_string(m.robot.value()) +
+                  ": loop closure " + l.from.ToString() + " -> " + l.to.ToString() +
+                  " is not a valid inter-robot measurement" + (why.empty() ? "" : ": " + why));
+  }
+  for (const auto& a : m.anchors) {
+    if (a.id.robot == self)
+      return Drop("frame evidence from robot " + std::to_string(m.robot.value()) +
+                  " carries this robot's own pose " + a.id.ToString());
+    if (!a.T_local.AllFinite() || !(a.path_length_m >= 0.0))
+      return Drop("frame evidence from robot " + std::to_string(m.robot.value()) + ": anchor " +
+                  a.id.ToString() + " is not finite");
+  }
+  std::set<EdgeKey>& loops = peer_loops[m.robot];
+  for (const Measurement& l : m.loops) {
+    const EdgeKey key = KeyOf(l);
+    loops.insert(key);
+    if (team_loops.emplace(key, l).second) team_changed = true;
+  }
+  std::set<GlobalPoseId>& anchors = peer_anchors[m.robot];
+  for (const auto& a : m.anchors) {
+    anchors.insert(a.id);
+    if (team_anchors.emplace(a.id, a).second) team_changed = true;
+  }
+}
+
+void Agent::Impl::AlignTeam(double now) {
+  team_changed = false;
+  last_team_s = now;
+  TeamFrameInput in;
+  in.reference = RobotId(0);
+  in.T_world_reference = Pose3::Identity();
+  in.planar = graph.planar;
+  std::set<RobotId> robots{RobotId(0), self};
+  for (const auto& [key, m] : team_loops) {
+    auto a = team_anchors.find(m.from), b = team_anchors.find(m.to);
+    if (a == team_anchors.end() || b == team_anchors.end()) continue;  // odometry not here yet
+    in.loops.push_back(m);
+    for (const auto& anchor : {a->second, b->second}) {
+      in.local[anchor.id] = anchor.T_local;
+      in.path_length[anchor.id] = anchor.path_length_m;
+      in.order[anchor.id] = static_cast<int64_t>(anchor.id.pose.value());
+      robots.insert(anchor.id.robot);
+    }
+  }
+  in.robots.assign(robots.begin(), robots.end());
+  Timer timer;
+  auto frames = AlignTeamFrames(in, CentralizedEquivalent(options).robust_init);
+  if (!frames.ok()) {
+    Log().warn("robot {}: team alignment failed: {}", self.value(), frames.status().ToString());
+    return;
+  }
+  auto mine = std::find_if(frames->robots.begin(), frames->robots.end(),
+                           [&](const TeamFrameRobot& r) { return r.robot == self; });
+  auto T = frames->T_world_local.find(self);
+  Log().debug("robot {}: team alignment of {} loop closures in {:.3f} s: {}", self.value(),
+              in.loops.size(), timer.ElapsedSeconds(), frames->Describe());
+  if (T == frames->T_world_local.end()) {
+    if (in_global) LeaveFrame("the team's evidence no longer places it");
+    return;
+  }
+  const std::string how = std::to_string(mine->inliers) + "/" + std::to_string(mine->candidates) +
+                          " candidates, " + std::to_string(mine->independent) + " independent, " +
+                          ToString(mine->acceptance) + ", " + std::to_string(in.loops.size()) +
+                          " loop closures of " + std::to_string(robots.size()) + " robots";
+  if (!in_global) return TakeFrame(T->second, "in the global frame (" + how + ")");
+  double moved = 0.0;
+  for (const auto& [id, P] : local_poses)
+    moved = std::max(moved, ((T->second * P).t - (T_world_local * P).t).norm());
+  if (moved > options.frame_init.team_realign_m)
+    TakeFrame(T->second, "re-aligned in the global frame (moved up to " + std::to_string(moved) + " m; " +
+                  how + ")");
+}
+
+void Agent::Impl::TakeFrame(const Pose3& T, const std::string& how) {
+  const bool realign = in_global;
+  T_world_local = T;
+  for (auto& [id, node] : graph.poses) node.T_world_body = T_world_local * local_poses.at(id);
+  in_global = true;
+  ClearFrameState();  // the per-robot stage 1's bookkeeping: unused here
+  if (realign) VoidEstimate();
+  ++graph_version;
+  ++poses_version;
+  Log().info("robot {}: {}", self.value(), how);
+}
+
+}  // namespace chorus::distributed

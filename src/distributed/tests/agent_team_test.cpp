@@ -1,0 +1,179 @@
+// Stage 1 by team alignment (FrameInitOptions::team) on one agent: evidence about robots it never
+// met aligns it, it relays what it holds, and it drops hostile evidence; and a round's ghost
+// poses that arrive before the round's start are kept.
+#include <gtest/gtest.h>
+
+#include "chorus/distributed/agent.h"
+
+namespace chorus::distributed {
+namespace {
+
+// One straight corridor along +x, one pose per metre: robot 0 over [0, 60) m, robot 1 over
+// [30, 90) m, robot 2 over [60, 120) m; robots 1 and 2 start in odometry frames offset from
+// the world. Exact loop closures join poses at the same place.
+Pose3 At(double x) { return Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(x, 0.0, 0.0)); }
+const Pose3 kWorldLocal[3] = {Pose3::Identity(), Pose3::FromXYYaw(30.0, 4.0, 0.3),
+                              Pose3::FromXYYaw(60.0, -5.0, -0.6)};
+constexpr double kStart[3] = {0.0, 30.0, 60.0};
+
+Pose3 Local(uint32_t robot, uint64_t i) {
+  return kWorldLocal[robot].Inverse() * At(kStart[robot] + double(i));
+}
+
+Matrix6d Information() {
+  Matrix6d info = Matrix6d::Zero();
+  info.diagonal() << 100, 100, 100, 2500, 2500, 2500;
+  return info;
+}
+
+// Loop closures between robot a's pose i and robot b's pose j wherever they are at one place.
+std::vector<Measurement> Loops(uint32_t a, uint32_t b) {
+  std::vector<Measurement> out;
+  for (uint64_t i = 0; i < 60; ++i) {
+    const double x = kStart[a] + double(i);
+    const double j = x - kStart[b];
+    if (j < 0 || j >= 60) continue;
+    Measurement m;
+    m.from = GlobalPoseId(a, i);
+    m.to = GlobalPoseId(b, uint64_t(j));
+    m.T_from_to = At(x).Inverse() * At(x);
+    m.information = Information();
+    out.push_back(m);
+  }
+  return out;
+}
+
+FrameEvidenceMsg::Anchor AnchorOf(const GlobalPoseId& id) {
+  return {id, Local(id.robot.value(), id.pose.value()), double(id.pose.value())};
+}
+
+// Robot 2: its odometry and its loop closures with robot 1.
+PoseGraph RobotTwo() {
+  PoseGraph g;
+  for (uint64_t i = 0; i < 60; ++i) g.poses[GlobalPoseId(2, i)].T_world_body = Local(2, i);
+  for (uint64_t i = 0; i + 1 < 60; ++i) {
+    Measurement m;
+    m.from = GlobalPoseId(2, i);
+    m.to = GlobalPoseId(2, i + 1);
+    m.T_from_to = Local(2, i).Inverse() * Local(2, i + 1);
+    m.information = Information();
+    m.known_inlier = true;
+    g.measurements.push_back(m);
+  }
+  for (const Measurement& m : Loops(1, 2)) g.measurements.push_back(m);
+  return g;
+}
+
+// What robot 1 knows and robot 2 does not: the loop closures between robots 0 and 1, and the
+// odometry-frame poses of robots 0 and 1 that loop closures touch.
+FrameEvidenceMsg FromRobotOne() {
+  FrameEvidenceMsg e;
+  e.robot = RobotId(1);
+  e.loops = Loops(0, 1);
+  for (const Measurement& m : e.loops) {
+    e.anchors.push_back(AnchorOf(m.from));
+    e.anchors.push_back(AnchorOf(m.to));
+  }
+  for (const Measurement& m : Loops(1, 2)) e.anchors.push_back(AnchorOf(m.from));
+  return e;
+}
+
+TEST(TeamFrames, EvidenceAboutRobotsItNeverMetAlignsARobot) {
+  Agent agent(RobotId(2), BackendOptions{});
+  ASSERT_TRUE(agent.SetGraph(RobotTwo(), false).ok());
+  agent.Tick(0.0);
+  EXPECT_FALSE(agent.in_global_frame());  // robot 1's frame is unknown to it
+  agent.Handle({RobotId(1), RobotId(2), FromRobotOne()}, 0.5);
+  agent.Tick(20.0);
+  ASSERT_TRUE(agent.in_global_frame());
+  const Pose3 T = agent.T_world_local();
+  EXPECT_LT((T.t - kWorldLocal[2].t).norm(), 0.05);
+  EXPECT_NEAR(T.Yaw(), kWorldLocal[2].Yaw(), 1e-3);
+  EXPECT_EQ(agent.dropped_messages(), 0u);
+
+  // It relays all it holds to a robot it meets, in one message at this size.
+  agent.SetReachable({RobotId(3)}, 21.0);
+  agent.TakeOutbox();
+  agent.Tick(22.5);
+  size_t loops = 0, anchors = 0;
+  for (const Envelope& e : agent.TakeOutbox())
+    if (const auto* m = std::get_if<FrameEvidenceMsg>(&e.message)) {
+      EXPECT_EQ(e.to, RobotId(3));
+      loops += m->loops.size();
+      anchors += m->anchors.size();
+    }
+  EXPECT_EQ(loops, Loops(0, 1).size() + Loops(1, 2).size());
+  EXPECT_EQ(anchors, 2 * Loops(0, 1).size() + 2 * Loops(1, 2).size());
+  // ...and only once.
+  agent.Tick(24.0);
+  for (const Envelope& e : agent.TakeOutbox())
+    EXPECT_FALSE(std::holds_alternative<FrameEvidenceMsg>(e.message));
+}
+
+TEST(TeamFrames, HostileEvidenceIsDroppedWithTheReason) {
+  Agent agent(RobotId(2), BackendOptions{});
+  ASSERT_TRUE(agent.SetGraph(RobotTwo(), false).ok());
+  FrameEvidenceMsg own = FromRobotOne();
+  own.anchors.push_back({GlobalPoseId(2, 3), Pose3::FromXYYaw(500, 0, 0), 3.0});
+  agent.Handle({RobotId(1), RobotId(2), own}, 0.5);
+  EXPECT_EQ(agent.dropped_messages(), 1u);
+  EXPECT_NE(agent.last_drop_reason().find("own pose r2:p3"), std::string::npos)
+      << agent.last_drop_reason();
+  FrameEvidenceMsg nan = FromRobotOne();
+  nan.loops[0].T_from_to.t.x() = std::nan("");
+  agent.Handle({RobotId(1), RobotId(2), nan}, 0.6);
+  EXPECT_EQ(agent.dropped_messages(), 2u);
+  agent.Tick(20.0);
+  EXPECT_FALSE(agent.in_global_frame());  // nothing of either message was taken
+}
+
+TEST(Rounds, GhostsThatArriveBeforeTheStartAreKept) {
+  // Robot 1, in the global frame, owns a loop closure with robot 2; robot 0 leads a round of
+  // all three. Robot 2 got the start first and sent its ghosts at once.
+  PoseGraph g;
+  g.poses[GlobalPoseId(1, 0)].T_world_body = At(0.0);
+  Measurement m;
+  m.from = GlobalPoseId(1, 0);
+  m.to = GlobalPoseId(2, 0);
+  m.T_from_to = Pose3::Identity();
+  m.information = Information();
+  g.measurements.push_back(m);
+  Agent agent(RobotId(1), BackendOptions{});
+  ASSERT_TRUE(agent.SetGraph(g, true).ok());
+  agent.SetReachable({RobotId(0), RobotId(2)}, 0.0);
+  for (uint32_t r : {0u, 2u}) {
+    StatusMsg st;
+    st.robot = RobotId(r);
+    st.in_global_frame = true;
+    agent.Handle({RobotId(r), RobotId(1), st}, 0.0);
+  }
+  const uint64_t id = (uint64_t(1) << 32) | 1;
+  agent.Handle({RobotId(0), RobotId(1), RoundProposalMsg{RobotId(0), id, {RobotId(0), RobotId(1), RobotId(2)}}}, 0.1);
+  agent.TakeOutbox();
+  for (uint32_t r : {0u, 2u}) {
+    PublicPosesMsg ghosts;
+    ghosts.robot = RobotId(r);
+    ghosts.round_id = id;
+    ghosts.in_global_frame = true;
+    if (r == 2) ghosts.poses.push_back({GlobalPoseId(2, 0), At(0.3)});
+    agent.Handle({RobotId(r), RobotId(1), ghosts}, 0.2);
+  }
+  EXPECT_EQ(agent.dropped_messages(), 0u) << agent.last_drop_reason();
+  RoundStartMsg start;
+  start.leader = RobotId(0);
+  start.round_id = id;
+  start.members = {RobotId(0), RobotId(1), RobotId(2)};
+  agent.Handle({RobotId(0), RobotId(1), start}, 0.3);
+  EXPECT_TRUE(agent.in_round());
+  bool reported = false;
+  for (const Envelope& e : agent.TakeOutbox())
+    if (const auto* r = std::get_if<ReportMsg>(&e.message)) {
+      EXPECT_EQ(e.to, RobotId(0));
+      EXPECT_EQ(r->round_id, id);
+      reported = true;
+    }
+  EXPECT_TRUE(reported);  // the problem was built at once: no ghost was waited for
+}
+
+}  // namespace
+}  // namespace chorus::distributed
