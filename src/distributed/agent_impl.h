@@ -40,6 +40,14 @@ struct Round {
   std::unique_ptr<RoundSolver> solver;
   std::map<RobotId, ReportMsg> reports;
   RoundSummary summary;
+  // A restart round (RoundStartMsg::from_initial): the estimate it replaced, restored when the
+  // round ends before it converged (a from-scratch solve cut short is worse than what it
+  // replaced).
+  bool from_initial = false;
+  std::map<GlobalPoseId, Pose3> replaced_poses;
+  std::vector<double> replaced_weights;
+  std::map<EdgeKey, bool> replaced_gate;
+  std::optional<Pose3> replaced_anchor;
 };
 
 struct Agent::Impl {
@@ -172,6 +180,8 @@ struct Agent::Impl {
   std::optional<ReportMsg> ExecuteCommand(const CommandMsg& m, double now);
   void LeaderStep(double now);
   void EndRound(const CommandMsg* final_command, RoundStopReason reason, double now);
+  // Puts back the estimate a restart round replaced (Round::replaced_*).
+  void RestoreReplaced();
   void CheckRoundTimeouts(double now);
   bool LeaderOfCluster() const;
 };

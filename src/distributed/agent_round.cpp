@@ -151,7 +151,12 @@ void Agent::Impl::EnterRound(uint64_t id, RobotId leader, const std::set<RobotId
                              double now, bool from_initial) {
   if (from_initial) {
     // The stage 1 estimate, and the drift gate decided against it (as the centralized solver
-    // does on every solve).
+    // does on every solve); what it replaces is kept in case the round is cut short.
+    round.from_initial = true;
+    for (const auto& [pid, node] : graph.poses) round.replaced_poses[pid] = node.T_world_body;
+    for (const Measurement& m : graph.measurements) round.replaced_weights.push_back(m.weight);
+    round.replaced_gate = gate_decisions;
+    round.replaced_anchor = anchor_value;
     for (auto& [pid, node] : graph.poses) node.T_world_body = T_world_local * local_poses.at(pid);
     gate_decisions.clear();
     anchor_value.reset();
@@ -242,6 +247,7 @@ void Agent::Impl::MaybeBuildProblem(double now) {
   if (!problem.ok()) {
     Log().warn("robot {}: cannot join round {}: {}", self.value(), round.id,
                problem.status().ToString());
+    RestoreReplaced();
     role = Role::kIdle;
     return;
   }
@@ -328,8 +334,26 @@ std::optional<ReportMsg> Agent::Impl::ExecuteCommand(const CommandMsg& m, double
   return report;
 }
 
+void Agent::Impl::RestoreReplaced() {
+  if (!round.from_initial) return;
+  for (const auto& [pid, T] : round.replaced_poses) graph.poses[pid].T_world_body = T;
+  for (size_t k = 0; k < round.replaced_weights.size() && k < graph.measurements.size(); ++k)
+    graph.measurements[k].weight = round.replaced_weights[k];
+  gate_decisions = round.replaced_gate;
+  anchor_value = round.replaced_anchor;
+  ++poses_version;
+  round.from_initial = false;
+}
+
 void Agent::Impl::EndRound(const CommandMsg* final_command, RoundStopReason reason, double now) {
-  if (round.problem) {
+  const bool cut_short = reason == RoundStopReason::kPeerLost ||
+                         reason == RoundStopReason::kLeaderLost ||
+                         reason == RoundStopReason::kNumericalFailure;
+  if (round.from_initial && cut_short) {
+    RestoreReplaced();
+    Log().info("robot {}: restart round {} ended {}: the estimate before it is kept",
+               self.value(), round.id & 0xffffffffu, ToString(reason));
+  } else if (round.problem) {
     if (final_command) round.problem->Apply(*final_command);
     round.problem->WriteBack(&graph);
     for (auto& [other, weights] : round.problem->OwnedInterRobotWeights()) {

@@ -8,6 +8,12 @@
 namespace chorus::distributed {
 namespace {
 
+BackendOptions Team() {
+  BackendOptions o;
+  o.frame_init.team = true;
+  return o;
+}
+
 // One straight corridor along +x, one pose per metre: robot 0 over [0, 60) m, robot 1 over
 // [30, 90) m, robot 2 over [60, 120) m; robots 1 and 2 start in odometry frames offset from
 // the world. Exact loop closures join poses at the same place.
@@ -79,7 +85,7 @@ FrameEvidenceMsg FromRobotOne() {
 }
 
 TEST(TeamFrames, EvidenceAboutRobotsItNeverMetAlignsARobot) {
-  Agent agent(RobotId(2), BackendOptions{});
+  Agent agent(RobotId(2), Team());
   ASSERT_TRUE(agent.SetGraph(RobotTwo(), false).ok());
   agent.Tick(0.0);
   EXPECT_FALSE(agent.in_global_frame());  // robot 1's frame is unknown to it
@@ -111,7 +117,7 @@ TEST(TeamFrames, EvidenceAboutRobotsItNeverMetAlignsARobot) {
 }
 
 TEST(TeamFrames, HostileEvidenceIsDroppedWithTheReason) {
-  Agent agent(RobotId(2), BackendOptions{});
+  Agent agent(RobotId(2), Team());
   ASSERT_TRUE(agent.SetGraph(RobotTwo(), false).ok());
   FrameEvidenceMsg own = FromRobotOne();
   own.anchors.push_back({GlobalPoseId(2, 3), Pose3::FromXYYaw(500, 0, 0), 3.0});

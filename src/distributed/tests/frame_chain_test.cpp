@@ -125,8 +125,9 @@ TEST(FrameChain, TheRecheckMovesARobotOffAnAliasedStretch) {
   EXPECT_TRUE(fixed->not_in_global_frame.empty());
   for (uint32_t robot = 0; robot < 3; ++robot)
     EXPECT_LT(MaxError(fixed->estimate, c.truth, RobotId(robot)), kDriftM) << "robot " << robot;
-  // The team alignment (the default) weighs all the evidence at once, as the base station does.
+  // The team alignment weighs all the evidence at once, as the base station does.
   run.backend = BackendOptions{};
+  run.backend.frame_init.team = true;
   fixed = RunTeam(c.graph, run);
   ASSERT_TRUE(fixed.ok()) << fixed.status().ToString();
   EXPECT_TRUE(fixed->not_in_global_frame.empty());
