@@ -30,7 +30,8 @@ struct Round {
   RobotId leader;
   std::set<RobotId> members;
   double last_activity_s = kNever;
-  // Ghosts: other members' poses the measurements this robot owns touch.
+  // Ghosts: other members' poses the measurements this robot owns touch; every other member
+  // sends its (possibly none), so ghost_sources is the other members.
   std::set<RobotId> ghost_sources, ghosts_received;
   std::map<GlobalPoseId, Pose3> ghosts;
   std::optional<LocalProblem> problem;

@@ -21,7 +21,7 @@ EdgeKey KeyOf(const Measurement& m) { return {m.from, m.to, 0}; }
 }  // namespace
 
 void Agent::Impl::AddTeamEvidence(const Measurement& m) {
-  if (!m.IsInterRobot()) return;
+  if (!options.frame_init.team || !m.IsInterRobot()) return;
   Measurement loop = m;
   loop.weight = 1.0;
   team_loops.insert_or_assign(KeyOf(m), loop);
@@ -52,6 +52,9 @@ void Agent::Impl::SendTeamEvidence() {
 }
 
 void Agent::Impl::OnFrameEvidence(const FrameEvidenceMsg& m) {
+  if (!options.frame_init.team)
+    return Drop("frame evidence from robot " + std::to_string(m.robot.value()) +
+                ", but this robot's stage 1 is per robot (frame_init.team is false)");
   for (const Measurement& l : m.loops) {
     std::string why;
     if (!l.IsInterRobot() || !l.T_from_to.AllFinite() ||

@@ -131,6 +131,12 @@ TEST(TeamFrames, HostileEvidenceIsDroppedWithTheReason) {
   EXPECT_EQ(agent.dropped_messages(), 2u);
   agent.Tick(20.0);
   EXPECT_FALSE(agent.in_global_frame());  // nothing of either message was taken
+  // A robot whose stage 1 is per robot says why it takes none.
+  Agent per_robot(RobotId(2), BackendOptions{});
+  ASSERT_TRUE(per_robot.SetGraph(RobotTwo(), false).ok());
+  per_robot.Handle({RobotId(1), RobotId(2), FromRobotOne()}, 0.5);
+  EXPECT_EQ(per_robot.dropped_messages(), 1u);
+  EXPECT_NE(per_robot.last_drop_reason().find("frame_init.team is false"), std::string::npos);
 }
 
 TEST(Rounds, GhostsThatArriveBeforeTheStartAreKept) {
