@@ -57,8 +57,7 @@ void Agent::Impl::OnFrameEvidence(const FrameEvidenceMsg& m) {
                 ", but this robot's stage 1 is per robot (frame_init.team is false)");
   for (const Measurement& l : m.loops) {
     std::string why;
-    if (!l.IsInterRobot() || !l.T_from_to.AllFinite() ||
-        !IsValidInformation(l.information, &why))
+    if (!l.IsInterRobot() || !l.T_from_to.AllFinite() || !IsValidInformation(l.information, &why))
       return Drop("frame evidence from robot " + std::to_string(m.robot.value()) +
                   ": loop closure " + l.from.ToString() + " -> " + l.to.ToString() +
                   " is not a valid inter-robot measurement" + (why.empty() ? "" : ": " + why));
@@ -128,8 +127,8 @@ void Agent::Impl::AlignTeam(double now) {
   for (const auto& [id, P] : local_poses)
     moved = std::max(moved, ((T->second * P).t - (T_world_local * P).t).norm());
   if (moved > options.frame_init.team_realign_m)
-    TakeFrame(T->second, "re-aligned in the global frame (moved up to " + std::to_string(moved) + " m; " +
-                  how + ")");
+    TakeFrame(T->second, "re-aligned in the global frame (moved up to " + std::to_string(moved) +
+                             " m; " + how + ")");
 }
 
 void Agent::Impl::TakeFrame(const Pose3& T, const std::string& how) {

@@ -378,7 +378,8 @@ Result<Message> Decode(const std::string& bytes, size_t max_bytes) {
       const auto& s = p.frame_evidence();
       FrameEvidenceMsg m;
       m.robot = RobotId(s.robot());
-      CHORUS_ASSIGN_OR_RETURN(std::vector<GlobalPoseId> from, Get(s.loop_from(), "frame evidence"));
+      CHORUS_ASSIGN_OR_RETURN(std::vector<GlobalPoseId> from,
+                              Get(s.loop_from(), "frame evidence"));
       CHORUS_ASSIGN_OR_RETURN(std::vector<GlobalPoseId> to, Get(s.loop_to(), "frame evidence"));
       if (from.size() != to.size() || size_t(s.loop_poses_size()) != 7 * from.size() ||
           size_t(s.loop_information_size()) != 21 * from.size())
@@ -403,8 +404,10 @@ Result<Message> Decode(const std::string& bytes, size_t max_bytes) {
                                            l.to.ToString() + ": " + why);
         m.loops.push_back(l);
       }
-      CHORUS_ASSIGN_OR_RETURN(std::vector<GlobalPoseId> ids, Get(s.anchor_ids(), "frame evidence"));
-      if (size_t(s.anchor_poses_size()) != 7 * ids.size() || size_t(s.anchor_path_size()) != ids.size())
+      CHORUS_ASSIGN_OR_RETURN(std::vector<GlobalPoseId> ids,
+                              Get(s.anchor_ids(), "frame evidence"));
+      if (size_t(s.anchor_poses_size()) != 7 * ids.size() ||
+          size_t(s.anchor_path_size()) != ids.size())
         return Bad("frame evidence", "anchor arrays differ in length");
       if (!AllFinite(s.anchor_poses()) || !UnitQuaternions(s.anchor_poses()) ||
           !AllFinite(s.anchor_path()))
@@ -412,7 +415,8 @@ Result<Message> Decode(const std::string& bytes, size_t max_bytes) {
       for (size_t k = 0; k < ids.size(); ++k) {
         const double path = s.anchor_path(int(k));
         if (path < 0.0)
-          return Bad("frame evidence", "anchor " + ids[k].ToString() + " has a negative path length");
+          return Bad("frame evidence",
+                     "anchor " + ids[k].ToString() + " has a negative path length");
         m.anchors.push_back({ids[k], GetPose(s.anchor_poses(), int(k)), path});
       }
       return Message(m);

@@ -33,11 +33,13 @@ std::string TeamFrames::Describe() const {
     const TeamFrameRobot& r = robots[i];
     if (i) os << ", ";
     os << "robot " << r.robot.value();
-    if (i == 0) os << " (reference)";
+    if (i == 0)
+      os << " (reference)";
     else if (r.aligned)
       os << ": " << r.inliers << "/" << r.candidates << " (" << r.independent << " independent"
          << (r.acceptance == FrameAcceptance::kSingleRevisit ? ", single revisit)" : ")");
-    else os << ": not aligned (" << r.inliers << "/" << r.candidates << ")";
+    else
+      os << ": not aligned (" << r.inliers << "/" << r.candidates << ")";
   }
   return os.str();
 }
@@ -58,8 +60,8 @@ struct Estimate {
 class Aligner {
  public:
   Aligner(const TeamFrameInput& in, const RobustInitOptions& o) : in_(in), o_(o) {
-    avg_.kernel = o.alignment == FrameAlignment::kAveraging ? RobustKernel::kTls
-                                                             : RobustKernel::kNone;
+    avg_.kernel =
+        o.alignment == FrameAlignment::kAveraging ? RobustKernel::kTls : RobustKernel::kNone;
     avg_.noise_bound_probability = o.noise_bound_probability;
     rules_ = Rules(o);
     for (size_t k = 0; k < in.loops.size(); ++k) {
@@ -157,8 +159,8 @@ Result<TeamFrames> AlignTeamFrames(const TeamFrameInput& in, const RobustInitOpt
   };
   auto accept = [&](RobotId r, const Estimate& e) {
     set_frame(r, e);
-    out.robots.push_back({r, e.candidates, e.average.inliers.size(), true, e.support,
-                          e.acceptance, e.support_robots});
+    out.robots.push_back({r, e.candidates, e.average.inliers.size(), true, e.support, e.acceptance,
+                          e.support_robots});
     pending.erase(r);
   };
   // The waves judge a robot against the robots aligned before it only. This one-shot re-check
@@ -223,9 +225,9 @@ Result<TeamFrames> AlignTeamFrames(const TeamFrameInput& in, const RobustInitOpt
         const Pose3 old = T_world_local.at(r);
         set_frame(r, e);
         const Pose3& now = T_world_local.at(r);
-        const bool far = (old.t - now.t).norm() > options.translation_floor_m ||
-                         Eigen::AngleAxisd(old.q.inverse() * now.q).angle() >
-                             options.rotation_floor_rad;
+        const bool far =
+            (old.t - now.t).norm() > options.translation_floor_m ||
+            Eigen::AngleAxisd(old.q.inverse() * now.q).angle() > options.rotation_floor_rad;
         if (!far) continue;
         Log().debug("team frames: robot {} re-aligned ({} independent)", r.value(), e.support);
         moved = true;
@@ -265,11 +267,12 @@ Result<TeamFrames> AlignTeamFrames(const TeamFrameInput& in, const RobustInitOpt
     auto it = accepted.find(robot.robot);
     if (it == accepted.end()) continue;
     const Estimate& e = it->second;
-    robot = {robot.robot,  e.candidates, e.average.inliers.size(), true,
-             e.support,    e.acceptance, e.support_robots};
+    robot = {robot.robot, e.candidates, e.average.inliers.size(), true,
+             e.support,   e.acceptance, e.support_robots};
     out.num_rejected_candidates += e.candidates - e.average.inliers.size();
   }
-  for (RobotId r : pending) out.robots.push_back({r, 0, 0, false, 0, FrameAcceptance::kRejected, {}});
+  for (RobotId r : pending)
+    out.robots.push_back({r, 0, 0, false, 0, FrameAcceptance::kRejected, {}});
   return out;
 }
 

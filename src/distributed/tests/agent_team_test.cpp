@@ -160,7 +160,9 @@ TEST(Rounds, GhostsThatArriveBeforeTheStartAreKept) {
     agent.Handle({RobotId(r), RobotId(1), st}, 0.0);
   }
   const uint64_t id = (uint64_t(1) << 32) | 1;
-  agent.Handle({RobotId(0), RobotId(1), RoundProposalMsg{RobotId(0), id, {RobotId(0), RobotId(1), RobotId(2)}}}, 0.1);
+  agent.Handle({RobotId(0), RobotId(1),
+                RoundProposalMsg{RobotId(0), id, {RobotId(0), RobotId(1), RobotId(2)}}},
+               0.1);
   agent.TakeOutbox();
   for (uint32_t r : {0u, 2u}) {
     PublicPosesMsg ghosts;
