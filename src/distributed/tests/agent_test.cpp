@@ -178,6 +178,50 @@ TEST(Agent, LostMemberEndsRoundAndRejoins) {
   EXPECT_LT(MaxPositionError(TeamEstimate(tp.graph, team.cptrs()), central->graph), 0.05);
 }
 
+TEST(Agent, ACutShortRestartRoundPutsBackTheEstimateItReplaced) {
+  const auto tp = testing::MakeTeamProblem(3, 1.5, 0.0, 5);
+  BackendOptions options;
+  options.peer_timeout_s = 2.0;
+  options.restart_period_s = 5.0;
+  Team team = MakeTeam(tp.graph, options, false);
+  InMemoryDriver driver(team.ptrs(), {0.05, 0.02, true});
+  driver.RunUntilQuiet(120.0);
+  ASSERT_FALSE(team.agents[0].led_rounds().empty());
+  // Robot 1's optimized estimate differs from where its odometry put it (the initial guess).
+  const PoseGraph before = team.agents[1].graph();
+  double bent = 0.0;
+  for (const auto& [id, node] : before.poses)
+    bent = std::max(bent, (node.T_world_body.t - tp.graph.pose(id).t).norm());
+  ASSERT_GT(bent, 1e-3);
+  // New evidence (a loop closure of robot 1's) starts a round more than a restart period later:
+  // a restart round, which puts robot 1 back at its odometry...
+  driver.Run(6.0);
+  Measurement loop;
+  loop.from = GlobalPoseId(1, 0);
+  loop.to = GlobalPoseId(1, 60);
+  loop.T_from_to = tp.truth.pose(loop.from).Inverse() * tp.truth.pose(loop.to);
+  loop.information = Matrix6d::Identity() * 100.0;
+  ASSERT_TRUE(team.agents[1].AddMeasurement(loop).ok());
+  driver.Run(30.0, [&](double) { return team.agents[1].in_round(); });
+  ASSERT_TRUE(team.agents[1].in_round());
+  // (its odometry is the initial guess, in its frame: stage 1's re-check may have moved that).
+  const Pose3 T = team.agents[1].T_world_local();
+  double restarted = 0.0;
+  for (const auto& [id, node] : team.agents[1].graph().poses)
+    restarted = std::max(restarted, (node.T_world_body.t - (T * tp.graph.pose(id)).t).norm());
+  EXPECT_LT(restarted, 1e-9);
+  // ...and robot 2 hangs: the round is cut short and robot 1 keeps the estimate it had.
+  const size_t led = team.agents[0].led_rounds().size();
+  driver.SetResponsive(RobotId(2), false);
+  driver.Run(10.0, [&](double) { return !team.agents[1].in_round(); });
+  ASSERT_FALSE(team.agents[1].in_round());
+  for (const auto& [id, node] : team.agents[1].graph().poses)
+    EXPECT_LT((node.T_world_body.t - before.pose(id).t).norm(), 1e-9) << id.ToString();
+  driver.Run(10.0, [&](double) { return team.agents[0].led_rounds().size() > led; });
+  ASSERT_GT(team.agents[0].led_rounds().size(), led);
+  EXPECT_EQ(team.agents[0].led_rounds()[led].stop_reason, RoundStopReason::kPeerLost);
+}
+
 TEST(Agent, RejectsForeignGraph) {
   Agent a(RobotId(1), BackendOptions{});
   PoseGraph g;
