@@ -431,8 +431,16 @@ void Agent::Impl::CheckRoundTimeouts(double now) {
     return;
   }
   if (!reachable.count(round.leader) || now - round.last_activity_s > timeout) {
-    Log().info("robot {}: leader {} of round {} lost", self.value(), round.leader.value(),
-               round.id);
+    // What this member was waiting for: ghosts that never came, or the leader's next command.
+    std::string waiting;
+    if (!round.problem)
+      for (RobotId r : round.ghost_sources)
+        if (!round.ghosts_received.count(r))
+          waiting.append(" ").append(std::to_string(r.value()));
+    Log().info("robot {}: leader {} of round {} lost ({})", self.value(), round.leader.value(),
+               round.id,
+               round.problem ? "after iteration " + std::to_string(round.iteration)
+                             : "no ghosts from:" + waiting);
     EndRound(nullptr, RoundStopReason::kLeaderLost, now);
   }
 }
