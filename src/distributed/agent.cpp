@@ -346,6 +346,10 @@ void Agent::Impl::ClearFrameState() {
   frame_root_support = 0;
 }
 
+void Agent::Impl::PlaceFromOdometry() {
+  for (auto& [id, node] : graph.poses) node.T_world_body = T_world_local * local_poses.at(id);
+}
+
 void Agent::Impl::VoidEstimate() {
   // The old estimate is void: so are the gate decisions taken against it and the anchor.
   ++frame_epoch;
@@ -494,7 +498,7 @@ void Agent::Impl::TryFrameInit() {
     return;
   }
   T_world_local = est->T_world_local;
-  for (auto& [id, node] : graph.poses) node.T_world_body = T_world_local * local_poses.at(id);
+  PlaceFromOdometry();
   frame_support = est->support_robots;
   frame_parents = est->critical_robots;
   frame_revisit =

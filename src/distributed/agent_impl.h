@@ -147,6 +147,8 @@ struct Agent::Impl {
   void ClearFrameState();
   // A new frame epoch: gate decisions and the anchor taken against the old estimate are void.
   void VoidEstimate();
+  // The stage 1 estimate: every own pose at T_world_local applied to its odometry-frame pose.
+  void PlaceFromOdometry();
   void UpdateAncestors();
   // The strongest (or weakest) frame root among `robots` in the global frame as their last
   // status gives it (robot 0's is itself); nullopt when none is known.

@@ -106,13 +106,13 @@ void Agent::Impl::StartRound(double now) {
   // A restart round needs the whole frame: a cluster's solution from the stage 1 estimate would
   // ignore the loop closures with the robots outside it (robots not heard of for a restart
   // period, dead or far away, do not count).
-  bool whole = members.count(RobotId(0)) > 0;
+  bool whole = options.restart_period_s > 0.0 && members.count(RobotId(0)) > 0 &&
+               now - last_restart_s >= options.restart_period_s;
   for (const auto& [id, peer] : peers)
-    if (peer.has_status && peer.status.in_global_frame && !members.count(id) &&
+    if (whole && peer.has_status && peer.status.in_global_frame && !members.count(id) &&
         now - peer.last_seen_s < options.restart_period_s)
       whole = false;
-  start.from_initial = whole && options.restart_period_s > 0.0 &&
-                       now - last_restart_s >= options.restart_period_s;
+  start.from_initial = whole;
   if (start.from_initial) last_restart_s = now;
   for (RobotId r : members)
     if (r != self) Send(r, start);
@@ -157,7 +157,7 @@ void Agent::Impl::EnterRound(uint64_t id, RobotId leader, const std::set<RobotId
     for (const Measurement& m : graph.measurements) round.replaced_weights.push_back(m.weight);
     round.replaced_gate = gate_decisions;
     round.replaced_anchor = anchor_value;
-    for (auto& [pid, node] : graph.poses) node.T_world_body = T_world_local * local_poses.at(pid);
+    PlaceFromOdometry();
     gate_decisions.clear();
     anchor_value.reset();
     ++poses_version;

@@ -134,7 +134,7 @@ void Agent::Impl::AlignTeam(double now) {
 void Agent::Impl::TakeFrame(const Pose3& T, const std::string& how) {
   const bool realign = in_global;
   T_world_local = T;
-  for (auto& [id, node] : graph.poses) node.T_world_body = T_world_local * local_poses.at(id);
+  PlaceFromOdometry();
   in_global = true;
   ClearFrameState();  // the per-robot stage 1's bookkeeping: unused here
   if (realign) VoidEstimate();

@@ -59,7 +59,7 @@ struct FrameInitOptions {
   // them, and every robot holding the same evidence gets the same frames as the base station.
   // Online, per-robot stage 1 accepted aliased frames that chained through the team (paper-size
   // tunnels, Distance: 18-41 m against the base station's 0.77 m). Not the default: measured
-  // online it is no better (tunnels seed 1: Distance 27-35 m, Full 33-43 m) and worse in the
+  // online it is no better (tunnels seed 1: Distance 27-35 m, Full 29-43 m) and worse in the
   // demo (2.6 m against 1.6 m): the robust initialization it shares with the base station gets
   // robots 3 and 7 of that mission 64 and 90 m wrong too, which only a solve of the whole team
   // from that start corrects (restart_period_s; in one process it gives the base station's
@@ -129,7 +129,7 @@ struct BackendOptions {
   // frame put tens of metres off there: paper-size tunnels, Full, 39 m against 0.77 m). A round
   // cut short (member or leader lost) puts back the estimate it replaced. 0 (the default):
   // never. At paper size on 2 cores a whole-team round from scratch takes 15-25 s of wall time,
-  // so at replay speed 20 few of them finish (tunnels Full: 27-33 m); the demo with a 10 s
+  // so at replay speed 20 few of them finish (tunnels Full: 27-43 m); the demo with a 10 s
   // period lost its last restart round mid-solve (before the put-back) and ended at 18 m.
   double restart_period_s = 0.0;
   // Iterations per round at most (the round then ends with stop reason kIterationLimit).
