@@ -224,8 +224,26 @@ std::vector<Envelope> Agent::TakeOutbox() { return std::exchange(impl_->outbox, 
 RobotId Agent::id() const { return impl_->self; }
 bool Agent::in_global_frame() const { return impl_->in_global; }
 Pose3 Agent::T_world_local() const { return impl_->T_world_local; }
-const PoseGraph& Agent::graph() const { return impl_->graph; }
+const PoseGraph& Agent::graph() const {
+  const Impl& d = *impl_;
+  if (!d.round.from_initial) return d.graph;
+  // A restart round solves from the stage 1 estimate in place; until it ends, the robot's
+  // estimate (outputs, snapshots, a stop mid-round) is still the one it replaced.
+  const auto key = std::make_tuple(d.round.id, d.graph_version, d.poses_version,
+                                   d.graph.poses.size(), d.graph.measurements.size());
+  if (d.shown_key == key && !d.shown.poses.empty()) return d.shown;
+  d.shown = d.graph;
+  for (const auto& [pid, T] : d.round.replaced_poses) {
+    auto it = d.shown.poses.find(pid);
+    if (it != d.shown.poses.end()) it->second.T_world_body = T;
+  }
+  for (size_t k = 0; k < d.round.replaced_weights.size() && k < d.shown.measurements.size(); ++k)
+    d.shown.measurements[k].weight = d.round.replaced_weights[k];
+  d.shown_key = key;
+  return d.shown;
+}
 bool Agent::in_round() const { return impl_->role == Role::kMember; }
+bool Agent::in_restart_round() const { return in_round() && impl_->round.from_initial; }
 const std::vector<RoundSummary>& Agent::led_rounds() const { return impl_->led; }
 double Agent::compute_s() const { return impl_->compute_s; }
 uint64_t Agent::dropped_messages() const { return impl_->dropped; }
@@ -367,6 +385,7 @@ void Agent::Impl::LeaveFrame(const std::string& why) {
     for (RobotId r : frame_parents) reason.append(" ").append(std::to_string(r.value()));
   }
   in_global = false;
+  solved_since_frame = false;
   ClearFrameState();
   VoidEstimate();  // the peers drop their gate decisions on the epoch change too
   ++graph_version;

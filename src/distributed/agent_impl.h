@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <set>
+#include <tuple>
 #include <vector>
 
 #include "chorus/distributed/agent.h"
@@ -105,6 +106,14 @@ struct Agent::Impl {
   bool team_changed = false;
   double last_team_s = kNever;
   bool placed = false;
+  // Whether a round wrote its solution back since this robot last took a frame: with restart
+  // rounds, a re-alignment then only moves the stage 1 estimate the next restart round starts
+  // from, and the solved estimate stays (agent_team.cpp).
+  bool solved_since_frame = false;
+  // What Agent::graph() shows while a restart round is under way: the estimate the round
+  // replaced (with the poses and measurements added since), built when one of the keys changes.
+  mutable PoseGraph shown;
+  mutable std::tuple<uint64_t, uint64_t, uint64_t, size_t, size_t> shown_key{};
   RobotId frame_root;  // see StatusMsg::frame_root
   uint32_t frame_root_support = 0;
   double last_status_s = kNever;

@@ -194,7 +194,8 @@ TEST(Agent, ACutShortRestartRoundPutsBackTheEstimateItReplaced) {
     bent = std::max(bent, (node.T_world_body.t - tp.graph.pose(id).t).norm());
   ASSERT_GT(bent, 1e-3);
   // New evidence (a loop closure of robot 1's) starts a round more than a restart period later:
-  // a restart round, which puts robot 1 back at its odometry...
+  // a restart round, which solves from robot 1's odometry; until it ends, robot 1's estimate
+  // (what its outputs and snapshots show) is still the one it had...
   driver.Run(6.0);
   Measurement loop;
   loop.from = GlobalPoseId(1, 0);
@@ -204,13 +205,11 @@ TEST(Agent, ACutShortRestartRoundPutsBackTheEstimateItReplaced) {
   ASSERT_TRUE(team.agents[1].AddMeasurement(loop).ok());
   driver.Run(30.0, [&](double) { return team.agents[1].in_round(); });
   ASSERT_TRUE(team.agents[1].in_round());
-  // (its odometry is the initial guess, in its frame: stage 1's re-check may have moved that).
-  const Pose3 T = team.agents[1].T_world_local();
-  double restarted = 0.0;
+  EXPECT_TRUE(team.agents[1].in_restart_round());
   for (const auto& [id, node] : team.agents[1].graph().poses)
-    restarted = std::max(restarted, (node.T_world_body.t - (T * tp.graph.pose(id)).t).norm());
-  EXPECT_LT(restarted, 1e-9);
-  // ...and robot 2 hangs: the round is cut short and robot 1 keeps the estimate it had.
+    EXPECT_LT((node.T_world_body.t - before.pose(id).t).norm(), 1e-9) << id.ToString();
+  // ...and robot 2 hangs: the round is cut short and robot 1 keeps the estimate it had (without
+  // the put-back, the odometry the round started from).
   const size_t led = team.agents[0].led_rounds().size();
   driver.SetResponsive(RobotId(2), false);
   driver.Run(10.0, [&](double) { return !team.agents[1].in_round(); });

@@ -62,9 +62,13 @@ class Agent {
   bool in_global_frame() const;
   // T_world_local once in the global frame (identity before).
   Pose3 T_world_local() const;
-  // Current estimate: global frame when in_global_frame(), else the local frame.
+  // Current estimate: global frame when in_global_frame(), else the local frame (during a
+  // restart round, the estimate before it: see in_restart_round()).
   const PoseGraph& graph() const;
   bool in_round() const;
+  // In a restart round (BackendOptions::restart_period_s), which solves from the stage 1
+  // estimate; graph() shows the estimate it replaced until it ends.
+  bool in_restart_round() const;
   // Rounds this robot led, in order.
   const std::vector<RoundSummary>& led_rounds() const;
   // Wall time spent in Handle/Tick (the robot's compute for the back-end).
