@@ -18,7 +18,11 @@
 //   random_count: 3            # random: disconnections per robot ...
 //   random_duration_s: 90      # ... of this many mission seconds each
 //   speed: 20                  # mission seconds per wall-clock second
-//   settle_s: 60               # mission seconds after the mission end before the run stops
+//   settle_s: -1               # mission seconds after the mission end before the run stops;
+//                              # -1: as long as the mission (the paper stops at 3500 s, about
+//                              # twice its datasets' length). The team ends the run sooner once
+//                              # every robot is done and no round has run for the robots'
+//                              # node.settle_s ("team_done").
 //   min_settle_wall_s: 15      # ... but at least this many wall seconds
 //   max_wall_s: 1800           # hard limit of the whole run
 //   kills: ["1@300"]           # SIGKILL robot 1 at mission time 300 s
@@ -61,7 +65,7 @@ struct ExperimentOptions {
   double random_duration_s = 90.0;
   // Replay and stopping.
   double speed = 20.0;
-  double settle_s = 60.0;
+  double settle_s = -1.0;  // -1: the mission's duration
   double min_settle_wall_s = 15.0;
   double max_wall_s = 1800.0;
   // Process faults at mission times (scaled by speed).
