@@ -385,7 +385,7 @@ void Agent::Impl::LeaveFrame(const std::string& why) {
     for (RobotId r : frame_parents) reason.append(" ").append(std::to_string(r.value()));
   }
   in_global = false;
-  solved_since_frame = false;
+  restart_solved = false;
   ClearFrameState();
   VoidEstimate();  // the peers drop their gate decisions on the epoch change too
   ++graph_version;

@@ -106,10 +106,12 @@ struct Agent::Impl {
   bool team_changed = false;
   double last_team_s = kNever;
   bool placed = false;
-  // Whether a round wrote its solution back since this robot last took a frame: with restart
-  // rounds, a re-alignment then only moves the stage 1 estimate the next restart round starts
-  // from, and the solved estimate stays (agent_team.cpp).
-  bool solved_since_frame = false;
+  // Whether a restart round (a solve of the whole frame from stage 1) wrote its solution back
+  // since this robot last took a frame: a re-alignment then only moves the stage 1 estimate the
+  // next restart round starts from, and the solved estimate stays (agent_team.cpp). A cluster's
+  // solve does not count: it saw only part of the evidence (a Distance run kept a robot 115 m
+  // off on one).
+  bool restart_solved = false;
   // What Agent::graph() shows while a restart round is under way: the estimate the round
   // replaced (with the poses and measurements added since), built when one of the keys changes.
   mutable PoseGraph shown;

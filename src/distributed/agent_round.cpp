@@ -356,7 +356,7 @@ void Agent::Impl::EndRound(const CommandMsg* final_command, RoundStopReason reas
   } else if (round.problem) {
     if (final_command) round.problem->Apply(*final_command);
     round.problem->WriteBack(&graph);
-    solved_since_frame = true;
+    if (round.from_initial) restart_solved = true;
     for (auto& [other, weights] : round.problem->OwnedInterRobotWeights()) {
       WeightsMsg w;
       w.owner = self;

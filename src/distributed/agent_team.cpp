@@ -128,11 +128,11 @@ void Agent::Impl::AlignTeam(double now) {
     moved = std::max(moved, ((T->second * P).t - (T_world_local * P).t).norm());
   if (moved <= options.frame_init.team_realign_m) return;
   const std::string what = "moved up to " + std::to_string(moved) + " m; " + how;
-  if (options.restart_period_s > 0.0 && solved_since_frame) {
-    // A solve over the team's loop closures is a better estimate than the frame applied to the
-    // odometry (a frame wrong by 100 m at the end of a tunnels mission overwrote a restart
-    // round's solution, which had the base station's ATE): only the next restart round's start
-    // moves, and the changed version asks for that round.
+  if (options.restart_period_s > 0.0 && restart_solved) {
+    // A solve of the whole frame is a better estimate than the frame applied to the odometry
+    // (a frame wrong by 100 m at the end of a tunnels mission overwrote a restart round's
+    // solution, which had the base station's ATE): only the next restart round's start moves,
+    // and the changed version asks for that round.
     T_world_local = T->second;
     ++graph_version;
     Log().info("robot {}: the stage 1 frame moved ({}); the next restart round starts from it",
@@ -145,7 +145,7 @@ void Agent::Impl::AlignTeam(double now) {
 void Agent::Impl::TakeFrame(const Pose3& T, const std::string& how) {
   const bool realign = in_global;
   T_world_local = T;
-  solved_since_frame = false;
+  restart_solved = false;
   PlaceFromOdometry();
   in_global = true;
   ClearFrameState();  // the per-robot stage 1's bookkeeping: unused here

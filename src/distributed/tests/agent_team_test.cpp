@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include "chorus/distributed/agent.h"
+#include "chorus/distributed/driver.h"
+#include "chorus/distributed/team.h"
 
 namespace chorus::distributed {
 namespace {
@@ -132,11 +134,76 @@ TEST(TeamFrames, HostileEvidenceIsDroppedWithTheReason) {
   agent.Tick(20.0);
   EXPECT_FALSE(agent.in_global_frame());  // nothing of either message was taken
   // A robot whose stage 1 is per robot says why it takes none.
-  Agent per_robot(RobotId(2), BackendOptions{});
+  BackendOptions per_robot_options;
+  per_robot_options.frame_init.team = false;
+  Agent per_robot(RobotId(2), per_robot_options);
   ASSERT_TRUE(per_robot.SetGraph(RobotTwo(), false).ok());
   per_robot.Handle({RobotId(1), RobotId(2), FromRobotOne()}, 0.5);
   EXPECT_EQ(per_robot.dropped_messages(), 1u);
   EXPECT_NE(per_robot.last_drop_reason().find("frame_init.team is false"), std::string::npos);
+}
+
+// With restart rounds, a re-alignment after a restart round moves only the frame the next
+// restart round starts from: the solved estimate stays (a frame 100 m off overwrote a restart
+// round's solution at the end of a tunnels mission).
+TEST(TeamFrames, AReAlignmentAfterARestartRoundKeepsTheSolvedEstimate) {
+  // The three robots of the corridor, each with its odometry and loop closures.
+  PoseGraph team;
+  for (uint32_t r = 0; r < 3; ++r) {
+    for (uint64_t i = 0; i < 60; ++i) team.poses[GlobalPoseId(r, i)].T_world_body = Local(r, i);
+    for (uint64_t i = 0; i + 1 < 60; ++i) {
+      Measurement m;
+      m.from = GlobalPoseId(r, i);
+      m.to = GlobalPoseId(r, i + 1);
+      m.T_from_to = Local(r, i).Inverse() * Local(r, i + 1);
+      m.information = Information();
+      m.known_inlier = true;
+      team.measurements.push_back(m);
+    }
+  }
+  for (const auto& loops : {Loops(0, 1), Loops(1, 2)})
+    for (const Measurement& m : loops) team.measurements.push_back(m);
+  BackendOptions o = Team();
+  o.restart_period_s = 5.0;
+  std::vector<Agent> agents;
+  for (auto& [robot, g] : PerRobotGraphs(team)) {
+    agents.emplace_back(robot, o);
+    ASSERT_TRUE(agents.back().SetGraph(g, robot == RobotId(0)).ok());
+  }
+  std::vector<Agent*> ptrs;
+  for (Agent& a : agents) ptrs.push_back(&a);
+  InMemoryDriver driver(ptrs);
+  driver.Run(20.0);  // past a restart period: the team's rounds are restart rounds
+  driver.RunUntilQuiet(120.0);
+  Agent& two = agents[2];
+  ASSERT_TRUE(two.in_global_frame());
+  ASSERT_FALSE(agents[0].led_rounds().empty());
+  EXPECT_EQ(agents[0].led_rounds().back().members.size(), 3u);
+  const PoseGraph solved = two.graph();
+  const Pose3 before = two.T_world_local();
+  // More evidence, and more of it, says robot 2 is 10 m further along the corridor.
+  const Pose3 shifted =
+      Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(10, 0, 0)) * kWorldLocal[2];
+  FrameEvidenceMsg more;
+  more.robot = RobotId(1);
+  for (uint64_t i = 0; i < 60; ++i)
+    for (uint64_t d = 1; d <= 3; ++d) {
+      Measurement m;
+      m.from = GlobalPoseId(1, i);
+      m.to = GlobalPoseId(2, (i + 7 * d) % 30);
+      m.T_from_to =
+          (kWorldLocal[1] * Local(1, i)).Inverse() * shifted * Local(2, m.to.pose.value());
+      m.information = Information();
+      more.loops.push_back(m);
+    }
+  const double now = driver.now();
+  two.Handle({RobotId(1), RobotId(2), more}, now);
+  EXPECT_EQ(two.dropped_messages(), 0u) << two.last_drop_reason();
+  two.Tick(now + o.frame_init.team_period_s + 1.0);
+  EXPECT_LT((two.T_world_local().t - shifted.t).norm(), 0.5);  // the stage 1 frame moved...
+  EXPECT_GT((two.T_world_local().t - before.t).norm(), 5.0);
+  for (const auto& [id, node] : two.graph().poses)  // ...the estimate did not
+    EXPECT_LT((node.T_world_body.t - solved.pose(id).t).norm(), 1e-9) << id.ToString();
 }
 
 TEST(Rounds, GhostsThatArriveBeforeTheStartAreKept) {
