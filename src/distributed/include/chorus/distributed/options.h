@@ -50,7 +50,7 @@ struct FrameInitOptions {
   // re-check too and drift-gate decisions taken against its old poses are dropped.
   bool recheck = true;
   int realign_margin = 2;
-  // Team alignment (off by default: the per-robot stage 1 above, with its re-checks). Every
+  // Team alignment (the default; false: the per-robot stage 1 above, with its re-checks). Every
   // robot gossips the evidence of stage 1, inter-robot loop closures with the odometry-frame
   // poses they touch (FrameEvidenceMsg), across the team, and aligns the *whole team* from all
   // of it the way the centralized robust initialization does (solver/team_frames.h: the same
@@ -58,13 +58,11 @@ struct FrameInitOptions {
   // from neighbours' current estimates, so an early wrong acceptance cannot propagate through
   // them, and every robot holding the same evidence gets the same frames as the base station.
   // Online, per-robot stage 1 accepted aliased frames that chained through the team (paper-size
-  // tunnels, Distance: 18-41 m against the base station's 0.77 m). Not the default: measured
-  // online it is no better (tunnels seed 1: Distance 27-35 m, Full 29-43 m) and worse in the
-  // demo (2.6 m against 1.6 m): the robust initialization it shares with the base station gets
-  // robots 3 and 7 of that mission 64 and 90 m wrong too, which only a solve of the whole team
-  // from that start corrects (restart_period_s; in one process it gives the base station's
-  // 0.77 m), and frames from partial evidence flip by 100 m mid-mission.
-  bool team = false;
+  // tunnels, Full 31-43 m, Distance 18-41 m, against the base station's 0.77 m). With restart
+  // rounds (restart_period_s), paper-size Full runs end at the base station's ATE (tunnels
+  // 0.75 / 0.77 m, hybrid 1.00 / 1.01 m, outdoor 13.35 / 13.34 m; docs/benchmarks/
+  // stage1_online.md). Worse in the 4-robot keyframe demo: 18 m against the per-robot 1.6 m.
+  bool team = true;
   // A team alignment runs when the evidence changed, at most every team_period_s once the robot
   // is in the global frame (every status period before; it takes up to 0.5 s at paper size,
   // ~9000 loop closures)...
@@ -126,12 +124,12 @@ struct BackendOptions {
   // odometry, its drift gate decided afresh against that) when at least this long passed since
   // its last such round, so that the team solves the problem the centralized solver solves,
   // from the same start (online rounds from the current estimate kept robots that a re-aligned
-  // frame put tens of metres off there: paper-size tunnels, Full, 39 m against 0.77 m). A round
-  // cut short (member or leader lost) puts back the estimate it replaced. 0 (the default):
-  // never. At paper size on 2 cores a whole-team round from scratch takes 15-25 s of wall time,
-  // so at replay speed 20 few of them finish (tunnels Full: 27-43 m); the demo with a 10 s
-  // period lost its last restart round mid-solve (before the put-back) and ended at 18 m.
-  double restart_period_s = 0.0;
+  // frame put tens of metres off there: paper-size tunnels, Full, 39 m against 0.77 m). Until
+  // the round ends, graph() shows the estimate it replaced; a round cut short (member or leader
+  // lost) puts that back, and a later team re-alignment moves only the next restart's start.
+  // 0: never. At paper size on 2 cores a whole-team round from scratch takes 15-28 s of wall
+  // time, so the team needs a settling time after the mission (chorus run: settle_s).
+  double restart_period_s = 10.0;
   // Iterations per round at most (the round then ends with stop reason kIterationLimit).
   int max_iterations_per_round = 1000;
   // Each robot eliminates its private poses (not shared with another robot's factors) whose
