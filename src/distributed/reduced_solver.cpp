@@ -19,6 +19,16 @@ bool ReducedProblem::AllFinite() const {
 }
 
 struct ReducedSolver::Impl {
+  Impl() {
+    // AMD ordering only, as Ceres's CHOLMOD analysis does. CHOLMOD's default also tries METIS,
+    // and METIS_NodeND replaces the process's SIGTERM and SIGABRT handlers while it runs and
+    // then restores them with SysV signal(): one-shot, so the robot process that led rounds
+    // died of the second SIGTERM of a normal stop, without writing its outputs.
+    cholmod_common& c = llt.cholmod();
+    c.nmethods = 1;
+    c.method[0].ordering = CHOLMOD_AMD;
+    c.postorder = 1;
+  }
   // Supernodal CHOLMOD (SuiteSparse), as the centralized solver's Ceres uses.
   Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>, Eigen::Lower> llt;
   std::vector<int> pattern_key;  // (i, j) list of the last analyzed pattern

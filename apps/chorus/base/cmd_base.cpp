@@ -40,7 +40,11 @@ using nlohmann::json;
 constexpr const char* kCmd = "base";
 
 volatile std::sig_atomic_t g_stop = 0;
-void OnSignal(int) { g_stop = 1; }
+// Re-armed on every delivery (see cmd_robot.cpp's OnStopSignal).
+void OnSignal(int sig) {
+  g_stop = 1;
+  std::signal(sig, OnSignal);
+}
 
 double UnixNow() {
   timespec ts{};

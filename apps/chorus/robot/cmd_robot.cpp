@@ -52,7 +52,12 @@ constexpr const char* kCmd = "robot";
 
 // SIGTERM / SIGINT: leave the loop, say goodbye and write the outputs (stop_reason "stopped").
 volatile std::sig_atomic_t g_stop_requested = 0;
-void OnStopSignal(int) { g_stop_requested = 1; }
+// Re-armed on every delivery: a library that puts the handler back with SysV signal() makes it
+// one-shot (METIS did), and the second SIGTERM of a stop then killed the process unwritten.
+void OnStopSignal(int sig) {
+  g_stop_requested = 1;
+  std::signal(sig, OnStopSignal);
+}
 
 double UnixNow() {
   timespec ts{};
