@@ -128,7 +128,7 @@ void Agent::Impl::AlignTeam(double now) {
     moved = std::max(moved, ((T->second * P).t - (T_world_local * P).t).norm());
   if (moved <= options.frame_init.team_realign_m) return;
   const std::string what = "moved up to " + std::to_string(moved) + " m; " + how;
-  if (options.restart_period_s > 0.0 && restart_solved) {
+  if (restart_solved) {  // (only restart rounds set it)
     // A solve of the whole frame is a better estimate than the frame applied to the odometry
     // (a frame wrong by 100 m at the end of a tunnels mission overwrote a restart round's
     // solution, which had the base station's ATE): only the next restart round's start moves,
