@@ -34,13 +34,22 @@ Agent::~Agent() = default;
 Agent::Agent(Agent&&) noexcept = default;
 Agent& Agent::operator=(Agent&&) noexcept = default;
 
-Status Agent::SetGraph(const PoseGraph& graph, bool in_global_frame) {
+Status Agent::SetGraph(const PoseGraph& graph, bool in_global_frame, const Odometry* odometry) {
   Impl& s = *impl_;
   if (s.role != Role::kIdle) return FailedPrecondition("cannot replace the graph during a round");
-  for (const auto& [id, node] : graph.poses)
+  for (const auto& [id, node] : graph.poses) {
     if (id.robot != s.self)
       return InvalidArgument("pose " + id.ToString() + " does not belong to robot " +
                              std::to_string(s.self.value()));
+    if (!odometry) continue;
+    auto it = odometry->T_odom_body.find(id);
+    if (it == odometry->T_odom_body.end())
+      return NotFound("pose " + id.ToString() + " has no odometry pose");
+    if (!it->second.AllFinite())
+      return InvalidArgument("odometry pose " + id.ToString() + " is not finite");
+  }
+  if (odometry && !odometry->T_world_local.AllFinite())
+    return InvalidArgument("T_world_local of the odometry is not finite");
   for (size_t k = 0; k < graph.measurements.size(); ++k) {
     const Measurement& m = graph.measurements[k];
     if (m.from.robot != s.self && m.to.robot != s.self)
@@ -55,16 +64,17 @@ Status Agent::SetGraph(const PoseGraph& graph, bool in_global_frame) {
   }
   s.graph = graph;
   s.in_global = in_global_frame || s.self == RobotId(0);
-  s.T_world_local = Pose3::Identity();
+  s.T_world_local = odometry ? odometry->T_world_local : Pose3::Identity();
   s.odometry.clear();
   s.local_poses.clear();
-  for (const auto& [id, node] : s.graph.poses) s.local_poses[id] = node.T_world_body;
+  for (const auto& [id, node] : s.graph.poses)
+    s.local_poses[id] = odometry ? odometry->T_odom_body.at(id) : node.T_world_body;
   s.ClearFrameState();
   s.gate_decisions.clear();
   double path = 0.0;
   const Pose3* prev = nullptr;
   for (const GlobalPoseId& id : s.graph.PosesOf(s.self)) {
-    const Pose3& T = s.graph.pose(id);
+    const Pose3& T = s.local_poses.at(id);
     if (prev) path += (T.t - prev->t).norm();
     s.odometry[id] = {path, T.t};
     prev = &T;
@@ -88,17 +98,11 @@ Status Agent::AddPose(const GlobalPoseId& id, const Pose3& T_odom_body, int64_t 
   if (!T_odom_body.AllFinite()) return InvalidArgument("pose " + id.ToString() + " is not finite");
   if (s.role == Role::kMember) return FailedPrecondition("poses are added between rounds");
   Pose3 T = s.in_global ? s.T_world_local * T_odom_body : T_odom_body;
-  // Place it relative to the latest estimate of the previous pose, through the odometry.
+  // Place it at the latest estimate of the previous own pose, moved by the odometry since it.
   auto it = s.graph.poses.lower_bound(id);
-  if (it != s.graph.poses.begin()) {
+  if (it != s.graph.poses.begin() && std::prev(it)->first.robot == s.self) {
     auto prev = std::prev(it);
-    if (prev->first.robot == s.self) {
-      for (const Measurement& m : s.graph.measurements)
-        if (m.IsOdometry() && m.from == prev->first && m.to == id) {
-          T = prev->second.T_world_body * m.T_from_to;
-          break;
-        }
-    }
+    T = prev->second.T_world_body * (s.local_poses.at(prev->first).Inverse() * T_odom_body);
   }
   s.graph.poses[id] = {T, t_ns};
   s.local_poses[id] = T_odom_body;
@@ -224,6 +228,7 @@ std::vector<Envelope> Agent::TakeOutbox() { return std::exchange(impl_->outbox, 
 RobotId Agent::id() const { return impl_->self; }
 bool Agent::in_global_frame() const { return impl_->in_global; }
 Pose3 Agent::T_world_local() const { return impl_->T_world_local; }
+const std::map<GlobalPoseId, Pose3>& Agent::odometry_poses() const { return impl_->local_poses; }
 const PoseGraph& Agent::graph() const {
   const Impl& d = *impl_;
   if (!d.round.from_initial) return d.graph;

@@ -20,7 +20,7 @@ chorus_add_test(test_robot_keyframe
   LABELS robot)
 target_include_directories(test_robot_keyframe PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # The team-done protocol: state messages, goodbyes, teams where a robot leaves with work pending.
-chorus_add_test(test_robot_team_done SOURCES tests/team_done_test.cpp
+chorus_add_test(test_robot_team_done SOURCES tests/team_done_test.cpp tests/chain_pose_test.cpp
   DEPS chorus::robot chorus::sim LABELS robot)
 target_include_directories(test_robot_team_done PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # `chorus robot` processes on a keyframe mission (helper G2; needs the chorus binary).

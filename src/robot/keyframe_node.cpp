@@ -173,7 +173,9 @@ Status KeyframeNode::Restore(double now_s) {
   std::vector<const OdometryRecord*> chain;
   for (const OdometryRecord& node : nodes_) chain.push_back(&node);
   bool global = false;
-  PoseGraph g = RestoredGraph(self, chain, c.checkpoint, &global, &stats_.restored_checkpoint);
+  distributed::Agent::Odometry odometry;
+  PoseGraph g =
+      RestoredGraph(self, chain, c.checkpoint, &global, &stats_.restored_checkpoint, &odometry);
   decltype(pending_) waiting;
   for (auto& [id, m] : pending_) {
     bool ready = true;
@@ -187,7 +189,8 @@ Status KeyframeNode::Restore(double now_s) {
     in_backend_.insert(id);
   }
   pending_ = std::move(waiting);
-  if (!g.poses.empty() || global) CHORUS_RETURN_IF_ERROR(agent_->SetGraph(g, global));
+  if (!g.poses.empty() || global)
+    CHORUS_RETURN_IF_ERROR(agent_->SetGraph(g, global, &odometry));
   agent_nodes_ = nodes_.size();
   stats_.coarse_nodes_in_backend = agent_nodes_;
   stats_.loop_closures_in_backend = in_backend_.size();

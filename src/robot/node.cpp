@@ -119,8 +119,9 @@ Status RobotNode::Restore(double now_s) {
   std::vector<const OdometryRecord*> chain;
   for (size_t k = 0; k < next_pose_; ++k) chain.push_back(&c.odometry.at(mission_.poses[k].pose));
   bool global = false;
+  distributed::Agent::Odometry odometry;
   PoseGraph g = RestoredGraph(mission_.robot, chain, c.checkpoint, &global,
-                              &stats_.restored_checkpoint);
+                              &stats_.restored_checkpoint, &odometry);
   for (uint64_t id : c.loop_closure_order) {
     const LoopClosureRecord& rec = c.loop_closures.at(id);
     const Measurement& m = rec.measurement;
@@ -140,7 +141,8 @@ Status RobotNode::Restore(double now_s) {
   for (uint64_t id : mission_.receives)
     if (!c.loop_closures.count(id)) expected_.insert(id);
   agent_ = std::make_unique<distributed::Agent>(mission_.robot, options_.backend);
-  if (!g.poses.empty() || global) CHORUS_RETURN_IF_ERROR(agent_->SetGraph(g, global));
+  if (!g.poses.empty() || global)
+    CHORUS_RETURN_IF_ERROR(agent_->SetGraph(g, global, &odometry));
   agent_poses_ = next_pose_;
   next_checkpoint_s_ = now_s + options_.checkpoint_period_s;
   return Status::Ok();

@@ -187,7 +187,7 @@ CheckpointRecord MakeCheckpoint(const distributed::Agent& agent, RobotId self, d
 
 PoseGraph RestoredGraph(RobotId self, const std::vector<const OdometryRecord*>& chain,
                         const std::optional<CheckpointRecord>& checkpoint, bool* global,
-                        bool* used_checkpoint) {
+                        bool* used_checkpoint, distributed::Agent::Odometry* odometry) {
   PoseGraph g;
   g.key_format = KeyFormat::kSymbol;
   *global = self == RobotId(0);
@@ -200,19 +200,24 @@ PoseGraph RestoredGraph(RobotId self, const std::vector<const OdometryRecord*>& 
     for (const auto& [id, T] : checkpoint->poses) estimate[id] = T;
     *used_checkpoint = true;
   }
+  *odometry = {};
+  odometry->T_world_local = T_world_local;
   for (size_t k = 0; k < chain.size(); ++k) {
     const OdometryRecord& rec = *chain[k];
+    const GlobalPoseId id(self, rec.pose);
     Pose3 T = rec.T_odom_body;
     if (*global) {
       auto it = estimate.find(rec.pose);
       if (it != estimate.end())
         T = it->second;
-      else if (k > 0 && rec.edge)  // after the checkpoint: chain the odometry
-        T = g.poses.at(GlobalPoseId(self, chain[k - 1]->pose)).T_world_body * rec.edge->T_from_to;
+      else if (k > 0)  // after the checkpoint: chain the odometry from the previous estimate
+        T = g.poses.at(GlobalPoseId(self, chain[k - 1]->pose)).T_world_body *
+            (chain[k - 1]->T_odom_body.Inverse() * rec.T_odom_body);
       else
         T = T_world_local * rec.T_odom_body;
     }
-    g.poses[GlobalPoseId(self, rec.pose)] = {T, rec.t_ns};
+    g.poses[id] = {T, rec.t_ns};
+    odometry->T_odom_body[id] = rec.T_odom_body;
     if (rec.edge) g.measurements.push_back(*rec.edge);
   }
   return g;
@@ -227,14 +232,8 @@ Status AddChainPose(distributed::Agent* agent, RobotId self, const OdometryRecor
     g.poses[id] = {rec.T_odom_body, rec.t_ns};
     return agent->SetGraph(g, self == RobotId(0));
   }
-  Pose3 T_arg = rec.T_odom_body;
-  if (agent->in_global_frame() && previous != nullptr && rec.edge) {
-    // Continue from the back-end's latest estimate of the previous pose (AddPose maps its
-    // argument through T_world_local).
-    const GlobalPoseId prev(self, previous->pose);
-    T_arg = agent->T_world_local().Inverse() * agent->graph().pose(prev) * rec.edge->T_from_to;
-  }
-  CHORUS_RETURN_IF_ERROR(agent->AddPose(id, T_arg, rec.t_ns));
+  // The agent places it at its latest estimate of the previous pose, moved by the odometry.
+  CHORUS_RETURN_IF_ERROR(agent->AddPose(id, rec.T_odom_body, rec.t_ns));
   if (rec.edge) CHORUS_RETURN_IF_ERROR(agent->AddMeasurement(*rec.edge));
   return Status::Ok();
 }

@@ -107,15 +107,16 @@ CheckpointRecord MakeCheckpoint(const distributed::Agent& agent, RobotId self, d
 // odometry records, in order) with their odometry edges. Poses are in the odometry frame, unless
 // the robot is robot 0 (global frame) or `checkpoint` is in the global frame: then the
 // checkpoint's estimates are used, poses after it chained by odometry from the previous one.
-// `*global` says which frame the graph is in; `*used_checkpoint` whether the checkpoint was used.
+// `*global` says which frame the graph is in; `*used_checkpoint` whether the checkpoint was used;
+// `*odometry` is the chain's odometry and the checkpoint's T_world_local, for Agent::SetGraph.
 PoseGraph RestoredGraph(RobotId self, const std::vector<const OdometryRecord*>& chain,
                         const std::optional<CheckpointRecord>& checkpoint, bool* global,
-                        bool* used_checkpoint);
+                        bool* used_checkpoint, distributed::Agent::Odometry* odometry);
 
 // Hands the next pose of an odometry chain to the back-end (between its rounds). `previous` is
 // the chain's pose before it (null for the first pose of the chain, which starts the agent's
-// graph if it has none). Once in the global frame a pose continues from the back-end's latest
-// estimate of the previous one.
+// graph if it has none). The back-end keeps the pose's odometry as given and places it at its
+// latest estimate of the previous pose, moved by the odometry.
 Status AddChainPose(distributed::Agent* agent, RobotId self, const OdometryRecord& record,
                     const OdometryRecord* previous);
 

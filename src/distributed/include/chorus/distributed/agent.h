@@ -41,12 +41,22 @@ class Agent {
   Agent(Agent&&) noexcept;
   Agent& operator=(Agent&&) noexcept;
 
+  // A robot's own poses in its odometry frame, and the frame that placed them in the global one
+  // (T_world_local): what a restarted robot restores beside its global-frame estimate.
+  struct Odometry {
+    std::map<GlobalPoseId, Pose3> T_odom_body;
+    Pose3 T_world_local;
+  };
   // The robot's graph: own poses (ids of this robot) and measurements touching them. Poses are
-  // in the robot's local (odometry) frame unless `in_global_frame` (robot 0 always is).
-  Status SetGraph(const PoseGraph& graph, bool in_global_frame);
+  // in the robot's local (odometry) frame unless `in_global_frame` (robot 0 always is). Without
+  // `odometry` the given poses are also taken as the odometry (and T_world_local as identity);
+  // with it, it must hold every own pose, finite.
+  Status SetGraph(const PoseGraph& graph, bool in_global_frame,
+                  const Odometry* odometry = nullptr);
   // Incremental additions (new keyframes and loop closures during a mission). A new own pose is
-  // given in the local odometry frame and placed relative to the latest estimate of the previous
-  // pose. Measurements must touch an own pose; inter-robot ones must not be duplicates.
+  // given in the local odometry frame and placed at the latest estimate of the previous own
+  // pose, moved by the odometry between the two (the first own pose: by T_world_local).
+  // Measurements must touch an own pose; inter-robot ones must not be duplicates.
   Status AddPose(const GlobalPoseId& id, const Pose3& T_odom_body, int64_t t_ns = kNoTimestamp);
   Status AddMeasurement(const Measurement& measurement);
 
@@ -62,6 +72,8 @@ class Agent {
   bool in_global_frame() const;
   // T_world_local once in the global frame (identity before).
   Pose3 T_world_local() const;
+  // Own poses in the robot's odometry frame, as given to SetGraph / AddPose.
+  const std::map<GlobalPoseId, Pose3>& odometry_poses() const;
   // Current estimate: global frame when in_global_frame(), else the local frame (during a
   // restart round, the estimate before it: see in_restart_round()).
   const PoseGraph& graph() const;
