@@ -104,13 +104,14 @@ void Agent::Impl::StartRound(double now) {
   start.round_id = round.id;
   start.members.assign(members.begin(), members.end());
   // A restart round needs the whole frame: a cluster's solution from the stage 1 estimate would
-  // ignore the loop closures with the robots outside it (robots not heard of for a restart
-  // period, dead or far away, do not count).
+  // ignore the loop closures with the robots outside it. Robots neither reachable nor heard of
+  // for a restart period (dead or far away) do not count; a reachable one does, even when its
+  // status is late (a busy leader hears it late: at 20x replay a 0.5 s stall is 10 s).
   bool whole = options.restart_period_s > 0.0 && members.count(RobotId(0)) > 0 &&
                now - last_restart_s >= options.restart_period_s;
   for (const auto& [id, peer] : peers)
     if (whole && peer.has_status && peer.status.in_global_frame && !members.count(id) &&
-        now - peer.last_seen_s < options.restart_period_s)
+        (reachable.count(id) || now - peer.last_seen_s < options.restart_period_s))
       whole = false;
   start.from_initial = whole;
   if (start.from_initial) last_restart_s = now;

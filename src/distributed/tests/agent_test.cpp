@@ -221,6 +221,42 @@ TEST(Agent, ACutShortRestartRoundPutsBackTheEstimateItReplaced) {
   EXPECT_EQ(team.agents[0].led_rounds()[led].stop_reason, RoundStopReason::kPeerLost);
 }
 
+// A restart round solves from the stage 1 estimate, so it needs the whole frame: a robot that is
+// reachable but late to answer (a busy process; at 20x replay a 0.5 s stall is 10 s of mission)
+// still counts. Robot 0 alone restarting from its odometry overwrote the team's solve of a
+// paper-size tunnels run (8.1 m RMS on robot 0 after the whole team had reached Cent's cost).
+TEST(Agent, ARestartRoundWaitsForReachablePeersThatAreLate) {
+  const auto tp = testing::MakeTeamProblem(3, 1.5, 0.0, 5);
+  BackendOptions options;
+  options.peer_timeout_s = 2.0;
+  options.restart_period_s = 5.0;
+  Team team = MakeTeam(tp.graph, options, false);
+  InMemoryDriver driver(team.ptrs(), {0.05, 0.02, true});
+  driver.RunUntilQuiet(120.0);
+  ASSERT_FALSE(team.agents[0].led_rounds().empty());
+  ASSERT_EQ(team.agents[0].led_rounds().back().members.size(), 3u);
+  const double team_cost = team.agents[0].led_rounds().back().final_cost;
+  const PoseGraph before = team.agents[0].graph();
+  // Robots 1 and 2 hang (still reachable) for longer than a restart period, and robot 0 gets
+  // new evidence: it leads a round alone, which must continue from the team's solve.
+  driver.SetResponsive(RobotId(1), false);
+  driver.SetResponsive(RobotId(2), false);
+  driver.Run(3.0 * options.restart_period_s);
+  const size_t led = team.agents[0].led_rounds().size();
+  Measurement loop;
+  loop.from = GlobalPoseId(0, 0);
+  loop.to = GlobalPoseId(0, 60);
+  loop.T_from_to = before.pose(loop.from).Inverse() * before.pose(loop.to);
+  loop.information = Matrix6d::Identity() * 100.0;
+  ASSERT_TRUE(team.agents[0].AddMeasurement(loop).ok());
+  driver.Run(10.0, [&](double) { return team.agents[0].led_rounds().size() > led; });
+  ASSERT_GT(team.agents[0].led_rounds().size(), led);
+  EXPECT_EQ(team.agents[0].led_rounds()[led].members.size(), 1u);
+  // The loop closure agrees with the team's estimate: a round from it starts at no more than
+  // the team's final cost; a restart round from robot 0's odometry starts far above it.
+  EXPECT_LE(team.agents[0].led_rounds()[led].initial_cost, team_cost);
+}
+
 TEST(Agent, RejectsForeignGraph) {
   Agent a(RobotId(1), BackendOptions{});
   PoseGraph g;
