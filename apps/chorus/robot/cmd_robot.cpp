@@ -278,10 +278,6 @@ int Run(const std::string& config_path, const std::string& json_path, double sta
   if (Status st = LoadRobotConfig(config_path, &p.c); !st.ok()) return Fail(kCmd, st.ToString());
   RobotConfig& c = p.c;
   if (start_override > 0) c.start_unix_s = start_override;
-  // The back-end runs on mission time, but what its peer timeout waits out (a busy or hung
-  // process, a stalled link) takes wall time: keep it peer_timeout_s of wall time at any replay
-  // speed (at 20x, 5 mission seconds are 0.25 s, less than a paper-size round's iteration).
-  c.node.backend.peer_timeout_s *= c.replay_speed;
   if (!SetLogLevel(c.log_level)) return Fail(kCmd, "log_level: unknown level " + c.log_level);
   std::error_code ec;
   fs::create_directories(c.output_dir, ec);

@@ -149,8 +149,7 @@ struct BackendOptions {
 
   // Timing (seconds of the clock the application passes in).
   // A member that has not answered the leader for this long is dropped at the round boundary:
-  // the round ends (stop reason kPeerLost) and the next one starts without it. `chorus robot`
-  // replaying faster than real time scales it by the replay speed (it waits out wall time).
+  // the round ends (stop reason kPeerLost) and the next one starts without it.
   double peer_timeout_s = 5.0;
   // A leader waits up to this long after a robot became reachable for it to join the global
   // frame (stage 1) before starting a round without it, so that a team that meets forms one
