@@ -207,9 +207,14 @@ void Agent::Tick(double now_s) {
     s.last_status_s = now_s;
   }
   if (s.options.frame_init.team) {
-    // A robot outside the global frame tries on every status period, to join at once.
-    const double period = s.in_global ? s.options.frame_init.team_period_s
-                                      : s.options.status_period_s;
+    // A robot outside the global frame tries on every status period, to join at once; one in
+    // it as often as costs it at most 5 % of its time, on every status period at the least
+    // and every team_period_s at the most (an aligned robot kept the frame of its first, weak
+    // evidence for the rest of a fast-replayed mission).
+    const double period =
+        s.in_global ? std::min(s.options.frame_init.team_period_s,
+                               std::max(s.options.status_period_s, 20.0 * s.last_team_compute_s))
+                    : s.options.status_period_s;
     if (s.team_changed && s.role == Role::kIdle && s.self != RobotId(0) && !s.placed &&
         now_s - s.last_team_s >= period)
       s.AlignTeam(now_s);

@@ -105,6 +105,7 @@ struct Agent::Impl {
   std::map<RobotId, double> unreachable_since;
   bool team_changed = false;
   double last_team_s = kNever;
+  double last_team_compute_s = 0.0;  // wall time the last team alignment took
   bool placed = false;
   // Whether a restart round (a solve of the whole frame from stage 1) wrote its solution back
   // since this robot last took a frame: a re-alignment then only moves the stage 1 estimate the

@@ -112,8 +112,9 @@ void Agent::Impl::AlignTeam(double now) {
   auto mine = std::find_if(frames->robots.begin(), frames->robots.end(),
                            [&](const TeamFrameRobot& r) { return r.robot == self; });
   auto T = frames->T_world_local.find(self);
+  last_team_compute_s = timer.ElapsedSeconds();
   Log().debug("robot {}: team alignment of {} loop closures in {:.3f} s: {}", self.value(),
-              in.loops.size(), timer.ElapsedSeconds(), frames->Describe());
+              in.loops.size(), last_team_compute_s, frames->Describe());
   if (T == frames->T_world_local.end()) {
     if (in_global) LeaveFrame("the team's evidence no longer places it");
     return;
@@ -126,6 +127,13 @@ void Agent::Impl::AlignTeam(double now) {
   double moved = 0.0;
   for (const auto& [id, P] : local_poses)
     moved = std::max(moved, ((T->second * P).t - (T_world_local * P).t).norm());
+  if (restart_solved && moved > 0.0 && moved <= options.frame_init.team_realign_m) {
+    // Only the next restart round's start, which no estimate shows: it follows the evidence
+    // exactly, as the base station's robust initialization does (a start kept within
+    // team_realign_m of an older alignment led GNC to another minimum).
+    T_world_local = T->second;
+    return;
+  }
   if (moved <= options.frame_init.team_realign_m) return;
   const std::string what = "moved up to " + std::to_string(moved) + " m; " + how;
   if (restart_solved) {  // (only restart rounds set it)

@@ -50,7 +50,7 @@ struct FrameInitOptions {
   // re-check too and drift-gate decisions taken against its old poses are dropped.
   bool recheck = true;
   int realign_margin = 2;
-  // Team alignment (off by default: the per-robot stage 1 above, with its re-checks). Every
+  // Team alignment (the default; false: the per-robot stage 1 above, with its re-checks). Every
   // robot gossips the evidence of stage 1, inter-robot loop closures with the odometry-frame
   // poses they touch (FrameEvidenceMsg), across the team, and aligns the *whole team* from all
   // of it the way the centralized robust initialization does (solver/team_frames.h: the same
@@ -59,17 +59,14 @@ struct FrameInitOptions {
   // them, and every robot holding the same evidence gets the same frames as the base station.
   // Online, per-robot stage 1 accepted aliased frames that chained through the team (paper-size
   // tunnels, Full 31-43 m, Distance 18-41 m, against the base station's 0.77 m). With restart
-  // rounds (restart_period_s), paper-size Full runs end at the base station's ATE (tunnels
-  // 0.75 / 0.77 m, hybrid 1.00 / 1.01 m, outdoor 13.35 / 13.34 m; docs/benchmarks/
-  // stage1_online.md). Not the default: worse in the 4-robot keyframe demo (7.7 m against the
-  // per-robot 1.6 m; the base station 1.3 m), and the 3-process pose-graph test
-  // (RobotProcesses.ThreeRobotsFinishAndAgree) ended 11.6 m RMSE from the in-process result in
-  // 1 of 4 runs with it on. Paper-size runs: set both (frame_init.team: true,
-  // restart_period_s: 10).
-  bool team = false;
-  // A team alignment runs when the evidence changed, at most every team_period_s once the robot
-  // is in the global frame (every status period before; it takes up to 0.5 s at paper size,
-  // ~9000 loop closures)...
+  // rounds (restart_period_s) and odometry-frame poses that are pure odometry (stop 16), the
+  // 4-robot keyframe demo gets 1.41 m against the base station's 1.29 m (per-robot stage 1:
+  // 1.93 m); docs/benchmarks/stage1_online.md.
+  bool team = true;
+  // A team alignment runs when the evidence changed: on every status period outside the global
+  // frame; in it, as often as costs at most 5 % of the robot's time (20x the last alignment's
+  // wall time; up to 0.5 s at paper size, ~9000 loop closures), every status period at the
+  // least and every team_period_s at the most...
   double team_period_s = 10.0;
   // ...and an aligned robot takes its new frame only when it moves one of its poses by more than
   // team_realign_m (smaller changes are the same frame, better averaged: stage 2 refines it
@@ -131,10 +128,9 @@ struct BackendOptions {
   // frame put tens of metres off there: paper-size tunnels, Full, 39 m against 0.77 m). Until
   // the round ends, graph() shows the estimate it replaced; a round cut short (member or leader
   // lost) puts that back, and a later team re-alignment moves only the next restart's start.
-  // 0 (the default, see FrameInitOptions::team): never. At paper size on 2 cores a whole-team
-  // round from scratch takes 15-28 s of wall time, so the team needs a settling time after the
-  // mission (chorus run: settle_s).
-  double restart_period_s = 0.0;
+  // 0: never. At paper size on 2 cores a whole-team round from scratch takes 15-37 s of wall
+  // time, so the team needs a settling time after the mission (chorus run: settle_s).
+  double restart_period_s = 10.0;
   // Iterations per round at most (the round then ends with stop reason kIterationLimit).
   int max_iterations_per_round = 1000;
   // Each robot eliminates its private poses (not shared with another robot's factors) whose
