@@ -6,3 +6,7 @@ backend:
   frame_init:
     team: true
   restart_period_s: 10
+  # 8 robot processes and a base station on 2 cores: a member's share of a whole-team round
+  # can keep it silent for more than the default 5 s of wall time (tunnels Full: the final
+  # restart round ended peer_lost after 5.0 s without an answer from robot 7).
+  peer_timeout_s: 20
