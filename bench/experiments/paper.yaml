@@ -1,7 +1,7 @@
 # Back-end options of the paper-size experiments (bench/experiments/run passes this file as the
-# base EXPERIMENT.yaml of every run): stage 1 by team alignment and restart rounds every 10 s,
-# off by default (see distributed/options.h, FrameInitOptions::team). With them, paper-size Full
-# runs end at the centralized solve's ATE (docs/benchmarks/experiments.md, stop 15).
+# base EXPERIMENT.yaml of every run): stage 1 by team alignment and restart rounds every 10 s
+# (the defaults since stop 16, written out so that the runs do not depend on them; see
+# distributed/options.h, FrameInitOptions::team), and a longer peer timeout (below).
 backend:
   frame_init:
     team: true
