@@ -106,7 +106,7 @@ void Agent::Impl::StartRound(double now) {
   // A restart round needs the whole frame: a cluster's solution from the stage 1 estimate would
   // ignore the loop closures with the robots outside it. Robots neither reachable nor heard of
   // for a restart period (dead or far away) do not count; a reachable one does, even when its
-  // status is late (a busy leader hears it late: at 20x replay a 0.5 s stall is 10 s).
+  // status is late (a leader that computed a whole-team round for 13 s hears it late).
   bool whole = options.restart_period_s > 0.0 && members.count(RobotId(0)) > 0 &&
                now - last_restart_s >= options.restart_period_s;
   for (const auto& [id, peer] : peers)

@@ -222,8 +222,8 @@ TEST(Agent, ACutShortRestartRoundPutsBackTheEstimateItReplaced) {
 }
 
 // A restart round solves from the stage 1 estimate, so it needs the whole frame: a robot that is
-// reachable but late to answer (a busy process; at 20x replay a 0.5 s stall is 10 s of mission)
-// still counts. Robot 0 alone restarting from its odometry overwrote the team's solve of a
+// reachable but late to answer (a busy process, or a leader busy with the last round) still
+// counts. Robot 0 alone restarting from its odometry overwrote the team's solve of a
 // paper-size tunnels run (8.1 m RMS on robot 0 after the whole team had reached Cent's cost).
 TEST(Agent, ARestartRoundWaitsForReachablePeersThatAreLate) {
   const auto tp = testing::MakeTeamProblem(3, 1.5, 0.0, 5);
