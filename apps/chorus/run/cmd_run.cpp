@@ -109,7 +109,7 @@ std::function<int()> SetupRun(CLI::App& sub) {
   sub.add_option("--speed", a->speed, "replay speed, mission s per wall s (default 20)");
   sub.add_option("--seed", a->seed, "mission and scenario seed (default 1)");
   sub.add_option("--path-length", a->path_length_m, "path length per robot, m (default: preset's)");
-  sub.add_option("--settle", a->settle_s, "mission seconds after the mission end at most (default: the mission's duration)");
+  sub.add_option("--settle", a->settle_s, "mission seconds after the mission end at most (default: until 3500 s as the paper, at least the mission's duration)");
   sub.add_option("--max-wall", a->max_wall_s, "hard wall-clock limit, s (default 1800)");
   sub.add_option("--kill", a->kills, "ROBOT@SECONDS: SIGKILL that robot at that mission time");
   sub.add_option("--restart", a->restarts, "ROBOT@SECONDS: start a killed robot again");

@@ -42,7 +42,7 @@ bool ExperimentOptions::IsValid(std::string* why) const {
   if (!(random_duration_s >= 0)) return fail("random_duration_s: must be >= 0");
   if (!(speed > 0) || !std::isfinite(speed)) return fail("speed: must be > 0");
   if (!(settle_s == -1.0 || (settle_s >= 0 && std::isfinite(settle_s))))
-    return fail("settle_s: -1 (as long as the mission) or a finite value >= 0");
+    return fail("settle_s: -1 (until 3500 s, at least the mission's duration) or a finite value >= 0");
   if (!(min_settle_wall_s >= 0)) return fail("min_settle_wall_s: must be >= 0");
   if (!(max_wall_s > 0)) return fail("max_wall_s: must be > 0");
   if (!(path_length_m == -1.0 || path_length_m >= 0)) return fail("path_length_m: -1 or >= 0");

@@ -19,8 +19,8 @@
 //   random_duration_s: 90      # ... of this many mission seconds each
 //   speed: 20                  # mission seconds per wall-clock second
 //   settle_s: -1               # mission seconds after the mission end before the run stops;
-//                              # -1: as long as the mission (the paper stops at 3500 s, about
-//                              # twice its datasets' length). The team ends the run sooner once
+//                              # -1: until mission time 3500 s as the paper stops, and at least
+//                              # as long as the mission. The team ends the run sooner once
 //                              # every robot is done and no round has run for the robots'
 //                              # node.settle_s ("team_done").
 //   min_settle_wall_s: 15      # ... but at least this many wall seconds
@@ -47,6 +47,9 @@ struct ProcessEvent {
 // "ROBOT@SECONDS".
 Status ParseProcessEvent(const std::string& text, ProcessEvent* event);
 
+// The paper's experiments stop at mission time 3500 s (the default settling time reaches it).
+constexpr double kPaperStopS = 3500.0;
+
 struct ExperimentOptions {
   // Mission (chorus simulate).
   std::string preset = "tunnels";
@@ -65,7 +68,7 @@ struct ExperimentOptions {
   double random_duration_s = 90.0;
   // Replay and stopping.
   double speed = 20.0;
-  double settle_s = -1.0;  // -1: the mission's duration
+  double settle_s = -1.0;  // -1: max(the mission's duration, kPaperStopS - the mission's)
   double min_settle_wall_s = 15.0;
   double max_wall_s = 1800.0;
   // Process faults at mission times (scaled by speed).

@@ -289,7 +289,9 @@ Status RunTeam(const ExperimentOptions& o, const std::string& self, const TeamLa
   std::sort(schedule.begin(), schedule.end(),
             [](const Timed& a, const Timed& b) { return a.t_s < b.t_s; });
   size_t next_event = 0;
-  const double settle_s = o.settle_s >= 0 ? o.settle_s : L.mission_end_s;  // -1: as long
+  // -1: until the paper's stop at 3500 s, and at least as long as the mission.
+  const double settle_s =
+      o.settle_s >= 0 ? o.settle_s : std::max(L.mission_end_s, kPaperStopS - L.mission_end_s);
   const double stop_mission_s = L.mission_end_s + settle_s;
   const double min_stop_wall = start + L.mission_end_s / o.speed + o.min_settle_wall_s;
   std::vector<LogTail> tails(n);
