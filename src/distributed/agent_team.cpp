@@ -127,26 +127,23 @@ void Agent::Impl::AlignTeam(double now) {
   double moved = 0.0;
   for (const auto& [id, P] : local_poses)
     moved = std::max(moved, ((T->second * P).t - (T_world_local * P).t).norm());
-  if (restart_solved && moved > 0.0 && moved <= options.frame_init.team_realign_m) {
-    // Only the next restart round's start, which no estimate shows: it follows the evidence
-    // exactly, as the base station's robust initialization does (a start kept within
-    // team_realign_m of an older alignment led GNC to another minimum).
-    T_world_local = T->second;
-    return;
-  }
-  if (moved <= options.frame_init.team_realign_m) return;
+  const bool far = moved > options.frame_init.team_realign_m;
   const std::string what = "moved up to " + std::to_string(moved) + " m; " + how;
   if (restart_solved) {  // (only restart rounds set it)
     // A solve of the whole frame is a better estimate than the frame applied to the odometry
     // (a frame wrong by 100 m at the end of a tunnels mission overwrote a restart round's
-    // solution, which had the base station's ATE): only the next restart round's start moves,
-    // and the changed version asks for that round.
+    // solution, which had the base station's ATE): only the next restart round's start moves.
+    // No estimate shows that start, so it follows the evidence exactly, as the base station's
+    // robust initialization does (one kept within team_realign_m of an older alignment led
+    // GNC to another minimum); a far move also asks for that round (the changed version).
     T_world_local = T->second;
+    if (!far) return;
     ++graph_version;
     Log().info("robot {}: the stage 1 frame moved ({}); the next restart round starts from it",
                self.value(), what);
     return;
   }
+  if (!far) return;
   TakeFrame(T->second, "re-aligned in the global frame (" + what + ")");
 }
 

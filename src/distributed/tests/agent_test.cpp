@@ -178,14 +178,26 @@ TEST(Agent, LostMemberEndsRoundAndRejoins) {
   EXPECT_LT(MaxPositionError(TeamEstimate(tp.graph, team.cptrs()), central->graph), 0.05);
 }
 
-TEST(Agent, ACutShortRestartRoundPutsBackTheEstimateItReplaced) {
-  const auto tp = testing::MakeTeamProblem(3, 1.5, 0.0, 5);
-  BackendOptions options;
-  options.peer_timeout_s = 2.0;
-  options.restart_period_s = 5.0;
+// Three robots on 1.5 laps with restart rounds every 5 s (peers lost after 2 s), run until the
+// team is quiet.
+struct SolvedRestartTeam {
+  testing::TeamProblem tp = testing::MakeTeamProblem(3, 1.5, 0.0, 5);
+  BackendOptions options = [] {
+    BackendOptions o;
+    o.peer_timeout_s = 2.0;
+    o.restart_period_s = 5.0;
+    return o;
+  }();
   Team team = MakeTeam(tp.graph, options, false);
-  InMemoryDriver driver(team.ptrs(), {0.05, 0.02, true});
-  driver.RunUntilQuiet(120.0);
+  InMemoryDriver driver{team.ptrs(), {0.05, 0.02, true}};
+  SolvedRestartTeam() { driver.RunUntilQuiet(120.0); }
+};
+
+TEST(Agent, ACutShortRestartRoundPutsBackTheEstimateItReplaced) {
+  SolvedRestartTeam solved;
+  const testing::TeamProblem& tp = solved.tp;
+  Team& team = solved.team;
+  InMemoryDriver& driver = solved.driver;
   ASSERT_FALSE(team.agents[0].led_rounds().empty());
   // Robot 1's optimized estimate differs from where its odometry put it (the initial guess).
   const PoseGraph before = team.agents[1].graph();
@@ -226,13 +238,10 @@ TEST(Agent, ACutShortRestartRoundPutsBackTheEstimateItReplaced) {
 // counts. Robot 0 alone restarting from its odometry overwrote the team's solve of a
 // paper-size tunnels run (8.1 m RMS on robot 0 after the whole team had reached Cent's cost).
 TEST(Agent, ARestartRoundWaitsForReachablePeersThatAreLate) {
-  const auto tp = testing::MakeTeamProblem(3, 1.5, 0.0, 5);
-  BackendOptions options;
-  options.peer_timeout_s = 2.0;
-  options.restart_period_s = 5.0;
-  Team team = MakeTeam(tp.graph, options, false);
-  InMemoryDriver driver(team.ptrs(), {0.05, 0.02, true});
-  driver.RunUntilQuiet(120.0);
+  SolvedRestartTeam solved;
+  const BackendOptions& options = solved.options;
+  Team& team = solved.team;
+  InMemoryDriver& driver = solved.driver;
   ASSERT_FALSE(team.agents[0].led_rounds().empty());
   ASSERT_EQ(team.agents[0].led_rounds().back().members.size(), 3u);
   const double team_cost = team.agents[0].led_rounds().back().final_cost;

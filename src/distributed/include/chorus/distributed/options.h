@@ -60,8 +60,9 @@ struct FrameInitOptions {
   // Online, per-robot stage 1 accepted aliased frames that chained through the team (paper-size
   // tunnels, Full 31-43 m, Distance 18-41 m, against the base station's 0.77 m). With restart
   // rounds (restart_period_s) and odometry-frame poses that are pure odometry (stop 16), the
-  // 4-robot keyframe demo gets 1.41 m against the base station's 1.29 m (per-robot stage 1:
-  // 1.93 m); docs/benchmarks/stage1_online.md.
+  // 4-robot keyframe demo gets 1.41 m (2.61 m in one of three runs) against the base
+  // station's 1.29 m (per-robot stage 1: 1.93 m), and paper-size Full runs end at the base
+  // station's ATE given the paper's stopping time; docs/benchmarks/stage1_online.md.
   bool team = true;
   // A team alignment runs when the evidence changed: on every status period outside the global
   // frame; in it, as often as costs at most 5 % of the robot's time (20x the last alignment's
