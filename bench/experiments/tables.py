@@ -3,6 +3,7 @@
 bench/experiments/run. Usage: tables.py SWEEP.json PRESET ROBOTS WALL_S COMMAND"""
 import json
 import math
+import os
 import sys
 
 sweep_path, preset, robots, wall, command = sys.argv[1:6]
@@ -37,9 +38,72 @@ for g in j["groups"]:
           f"{cell(m, 'dist.poses', 0)} | - | - | {cell(m, 'cent.opt_time_max_s', 3)} | "
           f"{cell(m, 'cent.opt_time_avg_s', 3)} | {cell(m, 'cent.ate_m', 3)} | "
           f"{cell(m, 'cent.robots_in_global_frame', 1)} | 0 | {n} |")
-print("\nRatios (of the means): Dist / Cent ATE and average optimization time:\n")
-print("| scenario | ATE Dist / Cent | opt time avg Dist / Cent |")
-print("| --- | ---: | ---: |")
+# Cent at a base station at the origin under the scenario (the paper's centralized baseline):
+# the cent_base block of each run folder's summary.json (`chorus run`, or `chorus cent-base DIR`
+# for older runs). In Full and Random every robot reaches the base by the end: it is Cent.
+run_dir = os.path.join(os.path.dirname(os.path.abspath(sweep_path)), "runs")
+base_ate = {}
+on_cent = {}  # dist_on_cent_robots: Dist's ATE over the robots Cent aligns
+for r in runs:
+    if not r["ok"]:
+        continue
+    try:
+        cb = json.load(open(os.path.join(run_dir, r["name"], "summary.json"))).get("cent_base")
+    except (OSError, ValueError):
+        cb = None
+    if cb is not None:
+        base_ate.setdefault(r["scenario"], []).append(cb)
+    try:
+        oc = json.load(open(os.path.join(run_dir, r["name"], "summary.json"))).get("dist_on_cent_robots")
+    except (OSError, ValueError):
+        oc = None
+    if oc is not None:
+        on_cent.setdefault(r["scenario"], []).append(oc)
+
+
+def stat(xs, d):
+    xs = [x for x in xs if isinstance(x, (int, float))]
+    if not xs:
+        return "n/a", None
+    m = sum(xs) / len(xs)
+    sd = math.sqrt(sum((x - m) ** 2 for x in xs) / (len(xs) - 1)) if len(xs) > 1 else 0.0
+    return f"{m:.{d}f} ± {sd:.{d}f}", m
+
+
+if base_ate:
+    print("\nCent at a base station at the origin under the same scenario (the paper's "
+          "centralized baseline; `cent_base` in each run's summary.json: what the base receives "
+          "while a robot is in its connected component, solved as Cent; in Full and Random every "
+          "robot reaches it by the end, so it is Cent):\n")
+    print("| scenario | # poses | # loops | ATE (m) | robots in global frame | robots that delivered everything | seeds |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+    for g in j["groups"]:
+        sc = g["group"].split(" / ")[0]
+        bs = base_ate.get(sc, [])
+        if not bs:
+            continue
+        full = [sum(1 for e in b.get("reached", {}).values() if e.get("all")) for b in bs]
+        print(f"| {sc} | {stat([b.get('poses') for b in bs], 0)[0]} | {stat([b.get('loops') for b in bs], 0)[0]} | "
+              f"{stat([b.get('ate_m') for b in bs], 3)[0]} | {stat([b.get('robots_in_global_frame') for b in bs], 1)[0]} | "
+              f"{stat(full, 1)[0]} | {len(bs)} |")
+if on_cent:
+    print("\nDist over only the robots Cent aligns (`dist_on_cent_robots`; Dist's ATE column "
+          "counts every robot that says it is in the global frame, Cent's only the robots joined "
+          "to robot 0 through loop closures its GNC kept):\n")
+    print("| scenario | Dist ATE over Cent's robots (m) | Cent ATE (m) | runs where Dist has robots Cent does not align | seeds |")
+    print("| --- | ---: | ---: | ---: | ---: |")
+    for g in j["groups"]:
+        sc = g["group"].split(" / ")[0]
+        os_ = on_cent.get(sc, [])
+        if not os_:
+            continue
+        extra = sum(1 for o in os_ if o.get("left_out"))
+        print(f"| {sc} | {stat([o.get('ate_m') for o in os_], 3)[0]} | {cell(g['metrics'], 'cent.ate_m', 3)} | "
+              f"{extra} of {len(os_)} | {len(os_)} |")
+print("\nRatios (of the means): Dist / Cent ATE; the same over only Cent's robots; Dist / Cent at "
+      "the base station under the scenario; average optimization time:\n")
+print("| scenario | ATE Dist / Cent | ATE Dist (Cent's robots) / Cent | ATE Dist / Cent at base | opt time avg Dist / Cent |")
+print("| --- | ---: | ---: | ---: | ---: |")
 for g in j["groups"]:
     m = g["metrics"]
     sc = g["group"].split(" / ")[0]
@@ -48,7 +112,13 @@ for g in j["groups"]:
         if not ca or not cb or ca["mean"] is None or cb["mean"] is None or cb["mean"] == 0:
             return "n/a"
         return f"{ca['mean'] / cb['mean']:.2f}"
-    print(f"| {sc} | {ratio('dist.ate_m', 'cent.ate_m')} | {ratio('dist.opt_time_avg_s', 'cent.opt_time_avg_s')} |")
+    bm = stat([b.get("ate_m") for b in base_ate.get(sc, [])], 3)[1]
+    dm = m.get("dist.ate_m", {}).get("mean")
+    base_ratio = f"{dm / bm:.2f}" if bm and dm is not None else "n/a"
+    om = stat([o.get("ate_m") for o in on_cent.get(sc, [])], 3)[1]
+    cm = m.get("cent.ate_m", {}).get("mean")
+    on_ratio = f"{om / cm:.2f}" if om is not None and cm else "n/a"
+    print(f"| {sc} | {ratio('dist.ate_m', 'cent.ate_m')} | {on_ratio} | {base_ratio} | {ratio('dist.opt_time_avg_s', 'cent.opt_time_avg_s')} |")
 print("\nTable II (communication, averaged over directed links; delay = publish -> delivery "
       "when the robots log it, else ENet RTT/2):\n")
 print("| scenario | delay max (s) | delay avg (s) | bandwidth max (MB/s) | bandwidth avg (MB/s) | % drop |")

@@ -45,17 +45,10 @@ Status ApplyCommsConfig(const RobotConfig& c, double mission_duration_s, const M
   return Status::Ok();
 }
 
-Result<size_t> FeedScenarioPositions(const RobotConfig& c, const MissionClockMap& map,
-                                     comms::Transport* transport) {
-  comms::ScenarioKind kind;
-  if (!comms::ParseScenarioKind(c.comms.scenario, &kind)) return size_t{0};
-  if (kind != comms::ScenarioKind::kDistance && kind != comms::ScenarioKind::kBase) return size_t{0};
-  const std::string path = c.comms.positions.empty()
-                               ? (fs::path(c.mission_dir) / "positions.csv").string()
-                               : c.comms.positions;
+Result<std::vector<PositionSample>> ReadPositionsCsv(const std::string& path) {
   std::ifstream in(path);
-  if (!in) return IoError("comms positions " + path + ": cannot open");
-  size_t fed = 0;
+  if (!in) return IoError("positions " + path + ": cannot open");
+  std::vector<PositionSample> out;
   std::string line;
   for (int n = 1; std::getline(in, line); ++n) {
     if (line.empty() || line[0] == '#' || line.rfind("t_s", 0) == 0) continue;
@@ -66,18 +59,31 @@ Result<size_t> FeedScenarioPositions(const RobotConfig& c, const MissionClockMap
     int64_t robot = -1;
     std::string rest;
     if (!(ss >> t_s >> robot >> x >> y >> z) || (ss >> rest))
-      return ParseError("comms positions " + path + ":" + std::to_string(n) +
+      return ParseError("positions " + path + ":" + std::to_string(n) +
                         ": expected t_s,robot,x,y,z");
     if (!std::isfinite(t_s) || !std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z) ||
         robot < 0 || robot > 0xffff)
-      return ParseError("comms positions " + path + ":" + std::to_string(n) +
+      return ParseError("positions " + path + ":" + std::to_string(n) +
                         ": non-finite value or robot id out of range");
-    transport->SetPosition(RobotId(static_cast<uint32_t>(robot)), map.ToTransportNs(t_s),
-                           comms::Position{x, y, z});
-    ++fed;
+    out.push_back({t_s, RobotId(static_cast<uint32_t>(robot)), comms::Position{x, y, z}});
   }
-  if (fed == 0) return ParseError("comms positions " + path + ": no samples");
-  return fed;
+  if (out.empty()) return ParseError("positions " + path + ": no samples");
+  return out;
+}
+
+Result<size_t> FeedScenarioPositions(const RobotConfig& c, const MissionClockMap& map,
+                                     comms::Transport* transport) {
+  comms::ScenarioKind kind;
+  if (!comms::ParseScenarioKind(c.comms.scenario, &kind)) return size_t{0};
+  if (kind != comms::ScenarioKind::kDistance && kind != comms::ScenarioKind::kBase) return size_t{0};
+  const std::string path = c.comms.positions.empty()
+                               ? (fs::path(c.mission_dir) / "positions.csv").string()
+                               : c.comms.positions;
+  auto samples = ReadPositionsCsv(path);
+  if (!samples.ok()) return Status(samples.status().code(), "comms " + samples.status().message());
+  for (const PositionSample& s : *samples)
+    transport->SetPosition(s.robot, map.ToTransportNs(s.t_s), s.p);
+  return samples->size();
 }
 
 }  // namespace chorus::app

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "chorus/comms/transport.h"
 #include "chorus/common/status.h"
@@ -27,6 +28,16 @@ struct MissionClockMap {
 // invalid combination (positions for Full/Random, ...), named by key.
 Status ApplyCommsConfig(const RobotConfig& c, double mission_duration_s, const MissionClockMap& map,
                         comms::TransportOptions* o);
+
+// One row of a positions CSV (t_s,robot,x_m,y_m,z_m; `chorus simulate`'s positions.csv).
+struct PositionSample {
+  double t_s = 0.0;  // mission seconds
+  RobotId robot;
+  comms::Position p;
+};
+// Reads a positions CSV (a header line starting "t_s" and '#' lines are skipped). Errors name
+// the file and line: a malformed row, a non-finite value, a robot id out of range, no rows.
+Result<std::vector<PositionSample>> ReadPositionsCsv(const std::string& path);
 
 // Distance / Base: feeds every position sample of the CSV (c.comms.positions, or
 // mission_dir/positions.csv) to the transport on the mission clock. Returns how many were fed

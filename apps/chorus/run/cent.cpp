@@ -60,28 +60,6 @@ Result<eval::AteResult> CentralAte(const CentralSolve& s, const eval::TeamTrajec
   return eval::ComputeAte(est, gt, o);
 }
 
-PoseGraph MissionPrefix(const PoseGraph& mission, const std::map<GlobalPoseId, int64_t>& pose_t_ns,
-                        const std::vector<double>& detection_t_s, double t_s) {
-  PoseGraph g;
-  g.key_format = mission.key_format;
-  g.planar = mission.planar;
-  const int64_t t_ns = static_cast<int64_t>(std::llround(t_s * 1e9));
-  for (const auto& [id, node] : mission.poses) {
-    const auto it = pose_t_ns.find(id);
-    if (it != pose_t_ns.end() && it->second <= t_ns) g.poses[id] = node;
-  }
-  for (size_t k = 0; k < mission.measurements.size(); ++k) {
-    const Measurement& m = mission.measurements[k];
-    if (!g.HasPose(m.from) || !g.HasPose(m.to)) continue;
-    const double d = k < detection_t_s.size() ? detection_t_s[k] : std::nan("");
-    if (std::isfinite(d) && d > t_s) continue;
-    g.measurements.push_back(m);
-  }
-  for (const GlobalPoseId& f : mission.fixed)
-    if (g.HasPose(f)) g.fixed.insert(f);
-  return g;
-}
-
 Result<std::vector<double>> ReadDetectionTimes(const std::string& csv, const PoseGraph& mission) {
   std::ifstream in(csv);
   if (!in) return NotFound("cannot open " + csv);

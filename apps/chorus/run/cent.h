@@ -35,12 +35,6 @@ Result<CentralSolve> SolveCentral(const PoseGraph& graph, const SolverOptions& o
 Result<eval::AteResult> CentralAte(const CentralSolve& solve, const eval::TeamTrajectory& ground_truth,
                                    const std::map<GlobalPoseId, int64_t>* pose_times);
 
-// The part of `mission` known at mission time t_s: poses with a timestamp <= t_s (from
-// `pose_t_ns`), odometry among them, and the loop closures detected by then
-// (`detection_t_s[k]` for measurement k; NaN = odometry).
-PoseGraph MissionPrefix(const PoseGraph& mission, const std::map<GlobalPoseId, int64_t>& pose_t_ns,
-                        const std::vector<double>& detection_t_s, double t_s);
-
 // Reads the detection times of DIR/loop_closures.csv (chorus simulate) for `mission`'s
 // measurements; errors name file:line.
 Result<std::vector<double>> ReadDetectionTimes(const std::string& csv, const PoseGraph& mission);

@@ -14,7 +14,9 @@
 #include "chorus/eval/report.h"
 #include "chorus/graph/g2o.h"
 #include "chorus/graph/trajectory.h"
+#include "run/base_reach.h"
 #include "run/cent.h"
+#include "run/cent_base.h"
 
 namespace chorus::app {
 namespace {
@@ -330,6 +332,7 @@ Result<eval::RunReport> EvaluateRun(const ExperimentOptions& o, const TeamLayout
 
   // ---- Cent: the base station's result, or the union-graph solve ----
   json base_json = nullptr;
+  json dist_on_cent = nullptr;  // Dist's ATE over the robots Cent aligns (union-graph Cent)
   if (L.base) {
     CHORUS_RETURN_IF_ERROR(EvaluateBase(L.base_output_dir, n, L.base_id, *gt,
                                         std::max(outcome.stopped_at_s, L.mission_end_s), L.dir,
@@ -361,7 +364,9 @@ Result<eval::RunReport> EvaluateRun(const ExperimentOptions& o, const TeamLayout
         for (const eval::TrajectorySample& s : samples_r) pose_t[GlobalPoseId(robot, s.id)] = s.t_ns;
       for (int i = 1; i < o.cent_solves; ++i) {
         const double t = L.mission_end_s * i / (o.cent_solves - 1);
-        const PoseGraph prefix = MissionPrefix(mission, pose_t, *det, t);
+        std::map<RobotId, double> until;  // the mission graph as far as it was known at t
+        for (RobotId rid : mission.Robots()) until[rid] = t;
+        const PoseGraph prefix = ReachedPrefix(mission, pose_t, *det, until);
         if (prefix.poses.size() < 3) continue;
         auto c = SolveCentral(prefix, so);
         if (!c.ok()) {
@@ -388,6 +393,9 @@ Result<eval::RunReport> EvaluateRun(const ExperimentOptions& o, const TeamLayout
         CHORUS_RETURN_IF_ERROR(WriteTum(TrajectoryOf(c->result.graph, rid),
                                         P(L.dir, "trajectories", "cent", "robot" + std::to_string(rid.value()) + ".tum")));
       r.cent.robots_in_global_frame = c->aligned.size();
+      dist_on_cent = DistOnCentRobots(dist_est, c->aligned, *gt);
+      if (!dist_on_cent["left_out"].empty())
+        r.notes.push_back(DistOnCentNote(dist_on_cent));
       auto ate = CentralAte(*c, *gt, L.keyframes ? &coarse_times : nullptr);
       if (ate.ok()) {
         r.cent.ate_m = ate->team.rmse;
@@ -407,12 +415,26 @@ Result<eval::RunReport> EvaluateRun(const ExperimentOptions& o, const TeamLayout
                    "not simulated); iterations are LM iterations";
     r.cent.source = "union_graph";
   }
+  // ---- Cent at a base station under the scenario (pose-graph missions, no base process) ----
+  json cent_base = nullptr;
+  if (!L.base && !L.keyframes && !mission.poses.empty()) {
+    auto cb = EvaluateCentAtBase(o, L.mission_dir, mission, n, *gt, L.mission_end_s,
+                                 L.random_duration_s, progress);
+    if (cb.ok()) {
+      cent_base = std::move(cb).value();
+      r.notes.push_back(CentAtBaseNote(cent_base));
+    } else {
+      r.notes.push_back("cent_base: " + cb.status().ToString());
+    }
+  }
   if (r.dist.optimization.count == 0) r.notes.push_back("no distributed round was logged");
   r.notes.push_back("opt time (dist) = wall duration of each round a robot led (iterations and "
                     "communication included); opt time (cent) = wall time of each solve");
 
   json j = eval::ToJson(r);
   j["robots"] = robots_json;
+  if (!cent_base.is_null()) j["cent_base"] = WithCentFigures(cent_base, j["cent"]);
+  if (!dist_on_cent.is_null()) j["dist_on_cent_robots"] = dist_on_cent;
   if (L.base)
     j["base"] = {{"id", L.base_id},
                  {"last_exit", outcome.base.last_exit.ToString()},

@@ -1,5 +1,6 @@
 // End to end: `chorus run` with 3 robot processes on a short tunnels mission at high replay
 // speed; the summary JSON has every Table I / Table II key for dist and cent with sane values,
+// the cent_base and dist_on_cent_robots blocks (also through `chorus cent-base` on the folder),
 // and the report folder holds its files.
 #include <gtest/gtest.h>
 
@@ -81,6 +82,46 @@ TEST(RunEndToEnd, ThreeRobotProcessesGiveTheTables) {
   EXPECT_NE(report.find("| Dist |"), std::string::npos);
   EXPECT_NE(report.find("| Cent (union graph) |"), std::string::npos);
   EXPECT_NE(report.find("average over links"), std::string::npos);
+
+  // Cent at a base station under the scenario: in Full every robot reaches it by the end, so it
+  // is Cent. Under Base with a 30 m radius (the run's experiment.yaml edited, then `chorus
+  // cent-base` on the folder) the base has only what robots sent while within 30 m of it.
+  ASSERT_TRUE(j.contains("cent_base")) << j.dump().substr(0, 400);
+  EXPECT_TRUE(j["cent_base"]["same_as_cent"].get<bool>());
+  EXPECT_DOUBLE_EQ(j["cent_base"]["ate_m"].get<double>(), j["cent"]["ate_m"].get<double>());
+  // Dist over the robots Cent aligns: the Dist ATE itself when Cent aligns all of Dist's robots.
+  ASSERT_TRUE(j.contains("dist_on_cent_robots"));
+  const json& oc = j["dist_on_cent_robots"];
+  EXPECT_EQ(oc["robots"].size() + oc["left_out"].size(), j["dist"]["robots_in_global_frame"].get<size_t>());
+  if (oc["left_out"].empty())
+    EXPECT_NEAR(oc["ate_m"].get<double>(), j["dist"]["ate_m"].get<double>(), 1e-9);
+  {
+    std::ifstream yin(out / "experiment.yaml");
+    std::string yaml((std::istreambuf_iterator<char>(yin)), std::istreambuf_iterator<char>());
+    for (auto [from, to] : {std::pair{"scenario: full", "scenario: base"},
+                            std::pair{"range_m: 75", "range_m: 30"}}) {
+      const size_t at = yaml.find(from);
+      ASSERT_NE(at, std::string::npos) << from;
+      yaml.replace(at, std::string(from).size(), to);
+    }
+    std::ofstream(out / "experiment.yaml") << yaml;
+  }
+  const std::string again = chorus.string() + " cent-base " + out.string() + " > " +
+                            (dir / "cent_base.txt").string() + " 2>&1";
+  ASSERT_EQ(std::system(again.c_str()), 0);
+  std::ifstream sin(out / "summary.json");
+  const json s = json::parse(sin, nullptr, false);
+  ASSERT_FALSE(s.is_discarded());
+  const json& cb = s["cent_base"];
+  EXPECT_EQ(cb["scenario"], "base");
+  EXPECT_FALSE(cb["same_as_cent"].get<bool>());
+  size_t partial = 0;
+  for (const auto& [robot, e] : cb["reached"].items()) partial += !e["all"].get<bool>();
+  EXPECT_GT(partial, 0u) << cb.dump();
+  EXPECT_GT(cb["poses"].get<double>(), 0.0);
+  EXPECT_LT(cb["poses"].get<double>(), j["cent"]["poses"].get<double>());
+  // The command solved Cent again on graph.g2o: the same robots as the run's Cent.
+  EXPECT_EQ(s["dist_on_cent_robots"]["robots"], oc["robots"]);
   fs::remove_all(dir);
 }
 
