@@ -131,7 +131,7 @@ std::string DistOnCentNote(const json& block) {
   out += block["ate_m"].is_number() ? "ATE " + eval::FormatFixed(block["ate_m"].get<double>(), 3) + " m"
                                     : std::string("no ATE");
   out += "; left out, in Dist's global frame but not aligned by Cent:";
-  for (const json& r : block["left_out"]) out += " " + std::to_string(r.get<uint32_t>());
+  for (const json& r : block["left_out"]) out.append(" ").append(std::to_string(r.get<uint32_t>()));
   return out;
 }
 

@@ -93,8 +93,9 @@ TEST(RunEndToEnd, ThreeRobotProcessesGiveTheTables) {
   ASSERT_TRUE(j.contains("dist_on_cent_robots"));
   const json& oc = j["dist_on_cent_robots"];
   EXPECT_EQ(oc["robots"].size() + oc["left_out"].size(), j["dist"]["robots_in_global_frame"].get<size_t>());
-  if (oc["left_out"].empty())
+  if (oc["left_out"].empty()) {
     EXPECT_NEAR(oc["ate_m"].get<double>(), j["dist"]["ate_m"].get<double>(), 1e-9);
+  }
   {
     std::ifstream yin(out / "experiment.yaml");
     std::string yaml((std::istreambuf_iterator<char>(yin)), std::istreambuf_iterator<char>());
