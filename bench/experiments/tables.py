@@ -48,17 +48,12 @@ for r in runs:
     if not r["ok"]:
         continue
     try:
-        cb = json.load(open(os.path.join(run_dir, r["name"], "summary.json"))).get("cent_base")
+        summary = json.load(open(os.path.join(run_dir, r["name"], "summary.json")))
     except (OSError, ValueError):
-        cb = None
-    if cb is not None:
-        base_ate.setdefault(r["scenario"], []).append(cb)
-    try:
-        oc = json.load(open(os.path.join(run_dir, r["name"], "summary.json"))).get("dist_on_cent_robots")
-    except (OSError, ValueError):
-        oc = None
-    if oc is not None:
-        on_cent.setdefault(r["scenario"], []).append(oc)
+        continue
+    for key, into in (("cent_base", base_ate), ("dist_on_cent_robots", on_cent)):
+        if summary.get(key) is not None:
+            into.setdefault(r["scenario"], []).append(summary[key])
 
 
 def stat(xs, d):
