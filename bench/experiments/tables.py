@@ -44,6 +44,7 @@ for g in j["groups"]:
 run_dir = os.path.join(os.path.dirname(os.path.abspath(sweep_path)), "runs")
 base_ate = {}
 on_cent = {}  # dist_on_cent_robots: Dist's ATE over the robots Cent aligns
+same_poses = {}  # (Dist, Cent at base) ATE over the poses the base holds, per run
 for r in runs:
     if not r["ok"]:
         continue
@@ -54,6 +55,13 @@ for r in runs:
     for key, into in (("cent_base", base_ate), ("dist_on_cent_robots", on_cent)):
         if summary.get(key) is not None:
             into.setdefault(r["scenario"], []).append(summary[key])
+    cb = summary.get("cent_base")
+    if cb is not None:  # Dist and Cent at base on the same poses (all of them when same_as_cent)
+        if cb.get("same_as_cent"):
+            pair = (summary.get("dist", {}).get("ate_m"), cb.get("ate_m"))
+        else:
+            pair = (cb.get("dist_ate_on_base_poses_m"), cb.get("cent_ate_on_those_poses_m"))
+        same_poses.setdefault(r["scenario"], []).append(pair)
 
 
 def stat(xs, d):
@@ -70,8 +78,9 @@ if base_ate:
           "centralized baseline; `cent_base` in each run's summary.json: what the base receives "
           "while a robot is in its connected component, solved as Cent; in Full and Random every "
           "robot reaches it by the end, so it is Cent):\n")
-    print("| scenario | # poses | # loops | ATE (m) | robots in global frame | robots that delivered everything | seeds |")
-    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: |")
+    print("| scenario | # poses | # loops | ATE (m) | robots in global frame | robots that delivered everything | "
+          "Dist ATE on the same poses (m) | Cent at base ATE on them (m) | seeds |")
+    print("| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
     for g in j["groups"]:
         sc = g["group"].split(" / ")[0]
         bs = base_ate.get(sc, [])
@@ -80,7 +89,8 @@ if base_ate:
         full = [sum(1 for e in b.get("reached", {}).values() if e.get("all")) for b in bs]
         print(f"| {sc} | {stat([b.get('poses') for b in bs], 0)[0]} | {stat([b.get('loops') for b in bs], 0)[0]} | "
               f"{stat([b.get('ate_m') for b in bs], 3)[0]} | {stat([b.get('robots_in_global_frame') for b in bs], 1)[0]} | "
-              f"{stat(full, 1)[0]} | {len(bs)} |")
+              f"{stat(full, 1)[0]} | {stat([p[0] for p in same_poses.get(sc, [])], 3)[0]} | "
+              f"{stat([p[1] for p in same_poses.get(sc, [])], 3)[0]} | {len(bs)} |")
 if on_cent:
     print("\nDist over only the robots Cent aligns (`dist_on_cent_robots`; Dist's ATE column "
           "counts every robot that says it is in the global frame, Cent's only the robots joined "
@@ -96,7 +106,8 @@ if on_cent:
         print(f"| {sc} | {stat([o.get('ate_m') for o in os_], 3)[0]} | {cell(g['metrics'], 'cent.ate_m', 3)} | "
               f"{extra} of {len(os_)} | {len(os_)} |")
 print("\nRatios (of the means): Dist / Cent ATE; the same over only Cent's robots; Dist / Cent at "
-      "the base station under the scenario; average optimization time:\n")
+      "the base station under the scenario, both on the poses the base holds; average "
+      "optimization time:\n")
 print("| scenario | ATE Dist / Cent | ATE Dist (Cent's robots) / Cent | ATE Dist / Cent at base | opt time avg Dist / Cent |")
 print("| --- | ---: | ---: | ---: | ---: |")
 for g in j["groups"]:
@@ -107,8 +118,8 @@ for g in j["groups"]:
         if not ca or not cb or ca["mean"] is None or cb["mean"] is None or cb["mean"] == 0:
             return "n/a"
         return f"{ca['mean'] / cb['mean']:.2f}"
-    bm = stat([b.get("ate_m") for b in base_ate.get(sc, [])], 3)[1]
-    dm = m.get("dist.ate_m", {}).get("mean")
+    pairs = [p for p in same_poses.get(sc, []) if p[0] is not None and p[1] is not None]
+    dm, bm = stat([p[0] for p in pairs], 3)[1], stat([p[1] for p in pairs], 3)[1]
     base_ratio = f"{dm / bm:.2f}" if bm and dm is not None else "n/a"
     om = stat([o.get("ate_m") for o in on_cent.get(sc, [])], 3)[1]
     cm = m.get("cent.ate_m", {}).get("mean")

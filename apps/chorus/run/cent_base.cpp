@@ -22,7 +22,8 @@ using nlohmann::json;
 Result<json> EvaluateCentAtBase(const ExperimentOptions& o, const std::string& mission_dir,
                                 const PoseGraph& mission, int robots,
                                 const eval::TeamTrajectory& gt, double mission_end_s,
-                                double random_duration_s, std::ostream& progress) {
+                                double random_duration_s, const eval::TeamTrajectory* dist_est,
+                                std::ostream& progress) {
   comms::ScenarioOptions so;
   if (!comms::ParseScenarioKind(o.scenario, &so.kind) || so.kind == comms::ScenarioKind::kScripted)
     return InvalidArgument("cent_base: scenario '" + o.scenario + "' is not full, random, "
@@ -95,6 +96,30 @@ Result<json> EvaluateCentAtBase(const ExperimentOptions& o, const std::string& m
   auto ate = CentralAte(*c, gt, nullptr);
   block["ate_m"] = ate.ok() && ate->num_pairs >= 3 ? json(ate->team.rmse) : json(nullptr);
   if (ate.ok()) block["ate_pairs"] = ate->num_pairs;
+  if (dist_est) {
+    // Both systems on the same poses: those the base holds of its aligned robots, and Dist too.
+    eval::TeamTrajectory d, b;
+    d.has_timestamps = b.has_timestamps = false;
+    for (const auto& [robot, samples] : dist_est->robots) {
+      if (!c->aligned.count(robot)) continue;
+      for (const eval::TrajectorySample& x : samples) {
+        const GlobalPoseId id(robot, x.id);
+        if (!c->result.graph.HasPose(id)) continue;
+        d.robots[robot].push_back({x.id, kNoTimestamp, x.T_world_body});
+        b.robots[robot].push_back({x.id, kNoTimestamp, c->result.graph.pose(id)});
+      }
+    }
+    eval::AteOptions ao;
+    ao.association.type = eval::AssociationType::kId;
+    ao.association.require_all_robots = false;
+    ao.per_robot_alignment = false;
+    auto da = eval::ComputeAte(d, gt, ao);
+    auto ba = eval::ComputeAte(b, gt, ao);
+    const bool both = da.ok() && ba.ok() && da->num_pairs >= 3;
+    block["poses_compared"] = both ? da->num_pairs : 0;
+    block["dist_ate_on_base_poses_m"] = both ? json(da->team.rmse) : json(nullptr);
+    block["cent_ate_on_those_poses_m"] = both ? json(ba->team.rmse) : json(nullptr);
+  }
   progress << "run: cent at a base station under the scenario: " << prefix.poses.size()
            << " poses, " << loops << " loop closures, " << c->aligned.size()
            << " robots aligned, ATE "

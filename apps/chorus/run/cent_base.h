@@ -23,11 +23,15 @@ namespace chorus::app {
 // loop_closures.csv. The block: the model, per robot what reached the base ("all", or
 // "until_s"), and, unless every robot reached it with everything ("same_as_cent": true, no
 // solve), poses, loops, robots_in_global_frame, ate_m (null when under 3 poses are aligned),
-// time_s. Errors: unreadable or malformed inputs, named; a failed solve.
+// time_s, and, with `dist_est` (Dist's trajectories of the robots in its global frame), the
+// same comparison on the same poses: dist_ate_on_base_poses_m over the poses that both the
+// base's aligned robots and Dist hold (and cent_ate_on_those_poses_m), with their count.
+// Errors: unreadable or malformed inputs, named; a failed solve.
 Result<nlohmann::json> EvaluateCentAtBase(const ExperimentOptions& options,
                                           const std::string& mission_dir, const PoseGraph& mission,
                                           int robots, const eval::TeamTrajectory& gt,
                                           double mission_end_s, double random_duration_s,
+                                          const eval::TeamTrajectory* dist_est,
                                           std::ostream& progress);
 
 // The `dist_on_cent_robots` block: Dist's ATE (`dist_est`: the robots that say they are in the

@@ -46,8 +46,21 @@ Status AddCentAtBase(const std::string& dir) {
   double end_s = 0.0;
   for (const auto& [robot, samples] : gt->robots)
     if (!samples.empty()) end_s = std::max(end_s, 1e-9 * static_cast<double>(samples.back().t_ns));
+  // Dist: the trajectories of the robots in its global frame, as the run evaluated them.
+  eval::TeamTrajectory dist_est;
+  dist_est.source = dir;
+  dist_est.has_timestamps = true;
+  const json robots = summary.contains("robots") && summary["robots"].is_array() ? summary["robots"] : json::array();
+  for (const json& r : robots) {
+    if (!r.is_object()) return ParseError(summary_path + ": robots: an entry is not an object");
+    if (!r.value("in_global_frame", false)) continue;
+    const uint32_t k = r.value("robot", 0u);
+    auto t = ReadTum((fs::path(dir) / "trajectories" / "dist" / ("robot" + std::to_string(k) + ".tum")).string());
+    if (!t.ok()) return t.status();
+    dist_est.robots[RobotId(k)] = eval::FromTrajectory(*t, RobotId(k)).robots[RobotId(k)];
+  }
   auto block = EvaluateCentAtBase(o, mission_dir, *mission, static_cast<int>(gt->robots.size()),
-                                  *gt, end_s, o.random_duration_s, std::cout);
+                                  *gt, end_s, o.random_duration_s, &dist_est, std::cout);
   if (!block.ok()) return block.status();
   const json cent = summary.contains("cent") && summary["cent"].is_object() ? summary["cent"] : json::object();
   summary["cent_base"] = WithCentFigures(*block, cent);
@@ -58,18 +71,6 @@ Status AddCentAtBase(const std::string& dir) {
     if (!merged.ok()) return merged.status();
     auto c = SolveCentral(*merged, distributed::CentralizedEquivalent(o.backend));
     if (!c.ok()) return c.status();
-    eval::TeamTrajectory dist_est;
-    dist_est.source = dir;
-    dist_est.has_timestamps = true;
-    const json robots = summary.contains("robots") && summary["robots"].is_array() ? summary["robots"] : json::array();
-    for (const json& r : robots) {
-      if (!r.is_object()) return ParseError(summary_path + ": robots: an entry is not an object");
-      if (!r.value("in_global_frame", false)) continue;
-      const uint32_t k = r.value("robot", 0u);
-      auto t = ReadTum((fs::path(dir) / "trajectories" / "dist" / ("robot" + std::to_string(k) + ".tum")).string());
-      if (!t.ok()) return t.status();
-      dist_est.robots[RobotId(k)] = eval::FromTrajectory(*t, RobotId(k)).robots[RobotId(k)];
-    }
     summary["dist_on_cent_robots"] = DistOnCentRobots(dist_est, c->aligned, *gt);
     std::cout << DistOnCentNote(summary["dist_on_cent_robots"]) << std::endl;
   }

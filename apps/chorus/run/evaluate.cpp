@@ -419,7 +419,7 @@ Result<eval::RunReport> EvaluateRun(const ExperimentOptions& o, const TeamLayout
   json cent_base = nullptr;
   if (!L.base && !L.keyframes && !mission.poses.empty()) {
     auto cb = EvaluateCentAtBase(o, L.mission_dir, mission, n, *gt, L.mission_end_s,
-                                 L.random_duration_s, progress);
+                                 L.random_duration_s, &dist_est, progress);
     if (cb.ok()) {
       cent_base = std::move(cb).value();
       r.notes.push_back(CentAtBaseNote(cent_base));

@@ -121,6 +121,13 @@ TEST(RunEndToEnd, ThreeRobotProcessesGiveTheTables) {
   EXPECT_GT(partial, 0u) << cb.dump();
   EXPECT_GT(cb["poses"].get<double>(), 0.0);
   EXPECT_LT(cb["poses"].get<double>(), j["cent"]["poses"].get<double>());
+  // Both systems on the poses the base holds.
+  ASSERT_TRUE(cb.contains("poses_compared"));
+  EXPECT_LE(cb["poses_compared"].get<double>(), cb["poses"].get<double>());
+  if (cb["poses_compared"].get<double>() >= 3) {
+    EXPECT_TRUE(cb["dist_ate_on_base_poses_m"].is_number());
+    EXPECT_TRUE(cb["cent_ate_on_those_poses_m"].is_number());
+  }
   // The command solved Cent again on graph.g2o: the same robots as the run's Cent.
   EXPECT_EQ(s["dist_on_cent_robots"]["robots"], oc["robots"]);
   fs::remove_all(dir);
