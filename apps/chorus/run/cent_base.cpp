@@ -19,6 +19,18 @@ namespace chorus::app {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
+namespace {
+
+// The run's team ATE (as its Dist ATE): one SE(3) alignment for the team, robots may be missing.
+eval::AteOptions TeamAteOptions() {
+  eval::AteOptions o;
+  o.association.require_all_robots = false;
+  o.per_robot_alignment = false;
+  return o;
+}
+
+}  // namespace
+
 Result<json> EvaluateCentAtBase(const ExperimentOptions& o, const std::string& mission_dir,
                                 const PoseGraph& mission, int robots,
                                 const eval::TeamTrajectory& gt, double mission_end_s,
@@ -109,10 +121,8 @@ Result<json> EvaluateCentAtBase(const ExperimentOptions& o, const std::string& m
         b.robots[robot].push_back({x.id, kNoTimestamp, c->result.graph.pose(id)});
       }
     }
-    eval::AteOptions ao;
+    eval::AteOptions ao = TeamAteOptions();
     ao.association.type = eval::AssociationType::kId;
-    ao.association.require_all_robots = false;
-    ao.per_robot_alignment = false;
     auto da = eval::ComputeAte(d, gt, ao);
     auto ba = eval::ComputeAte(b, gt, ao);
     const bool both = da.ok() && ba.ok() && da->num_pairs >= 3;
@@ -143,10 +153,7 @@ json DistOnCentRobots(const eval::TeamTrajectory& dist_est, const std::set<Robot
   }
   json block{{"robots", kept}, {"left_out", left_out}, {"ate_m", nullptr}};
   if (est.robots.empty()) return block;
-  eval::AteOptions o;  // as the Dist ATE of the run
-  o.association.require_all_robots = false;
-  o.per_robot_alignment = false;
-  auto ate = eval::ComputeAte(est, gt, o);
+  auto ate = eval::ComputeAte(est, gt, TeamAteOptions());
   if (ate.ok()) block["ate_m"] = ate->team.rmse;
   return block;
 }
