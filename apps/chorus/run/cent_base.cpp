@@ -19,17 +19,12 @@ namespace chorus::app {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-namespace {
-
-// The run's team ATE (as its Dist ATE): one SE(3) alignment for the team, robots may be missing.
 eval::AteOptions TeamAteOptions() {
   eval::AteOptions o;
   o.association.require_all_robots = false;
   o.per_robot_alignment = false;
   return o;
 }
-
-}  // namespace
 
 Result<json> EvaluateCentAtBase(const ExperimentOptions& o, const std::string& mission_dir,
                                 const PoseGraph& mission, int robots,

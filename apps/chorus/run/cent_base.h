@@ -10,12 +10,17 @@
 #include <string>
 
 #include "chorus/common/status.h"
+#include "chorus/eval/ate.h"
 #include "chorus/eval/team_trajectory.h"
 #include "chorus/graph/pose_graph.h"
 #include "run/experiment.h"
 #include <nlohmann/json_fwd.hpp>
 
 namespace chorus::app {
+
+// The team ATE of a run (Dist's, and both blocks below): one SE(3) alignment for the whole team,
+// robots may be missing from the estimate.
+eval::AteOptions TeamAteOptions();
 
 // `mission` is mission_dir/graph.g2o, `gt` its ground truth (robot ids 0..robots-1),
 // `mission_end_s` the last ground-truth time, `random_duration_s` the Random disconnection

@@ -237,9 +237,7 @@ Result<eval::RunReport> EvaluateRun(const ExperimentOptions& o, const TeamLayout
                  "; ATE over the robots in the global frame, SE(3)-aligned";
   r.dist.robots = n;
   r.dist.robots_in_global_frame = in_global;
-  eval::AteOptions ate_o;
-  ate_o.association.require_all_robots = false;
-  ate_o.per_robot_alignment = false;
+  const eval::AteOptions ate_o = TeamAteOptions();
   if (!dist_est.robots.empty()) {
     auto ate = eval::ComputeAte(dist_est, *gt, ate_o);
     if (ate.ok())

@@ -42,7 +42,7 @@ TEST(BaseReach, DistanceScenarioRoutesThroughACluster) {
   s.SetPosition(RobotId(1), Ns(0), {120, 0, 0});  // 70 m from robot 0, 120 m from the base
   s.SetPosition(RobotId(2), Ns(0), {300, 0, 0});  // 180 m from robot 1
   s.SetPosition(RobotId(0), Ns(5), {50, 0, 0});
-  s.SetPosition(RobotId(0), Ns(6), {-60, 0, 0});  // robot 1's relay leaves at ~5.6 s
+  s.SetPosition(RobotId(0), Ns(6), {-60, 0, 0});  // robot 1's relay leaves at ~5.05 s
   const auto reach = BaseReach(s, RobotId(9), {RobotId(0), RobotId(1), RobotId(2)}, 10.0, 1.0);
   EXPECT_EQ(reach.at(RobotId(0)), kReachedAll);
   EXPECT_DOUBLE_EQ(reach.at(RobotId(1)), 5.0);
