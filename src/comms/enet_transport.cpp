@@ -14,10 +14,10 @@
 // restart of its own process (the lower one then holds a stale connection, replaced by ours).
 //
 // Fault injection happens on raw UDP datagrams, below ENet: the host's `intercept` callback
-// receives every datagram first; the shaper
-// drops it, passes it, or holds it. A held datagram is handed back to ENet later by sending a
-// tiny "wake" datagram from a private socket to the host: the intercept recognises it and swaps
-// in the due datagram (buffer and original source address) before ENet parses it.
+// receives every datagram first; the shaper drops it, passes it, or holds it. A held datagram
+// is handed back to ENet later by sending a tiny "wake" datagram from a private socket to the
+// host: the intercept recognises it, copies the due datagram over it in ENet's receive buffer
+// and restores its source address before ENet parses it.
 //
 // Socket-level accounting: received bytes are counted in the intercept (before injection); sent
 // bytes per link are counted in the host's checksum callback, which ENet calls on every
@@ -325,11 +325,17 @@ class EnetDriver final : public internal::LinkDriver {
       const int64_t now = clock_->NowNs();
       if (held_.empty() || held_.front().release_ns > now) return 1;
       std::pop_heap(held_.begin(), held_.end(), std::greater<Held>());
-      current_ = std::move(held_.back());
+      Held h = std::move(held_.back());
       held_.pop_back();
-      host->receivedData = current_.bytes.data();
-      host->receivedDataLength = current_.bytes.size();
-      host->receivedAddress = current_.from;
+      // Into ENet's own receive buffer, where the datagram first arrived: ENet copies whole
+      // command structs out of it (48 bytes, past the end of a short datagram), so a buffer
+      // of the datagram's exact size would be read beyond its end.
+      static_assert(sizeof(host->packetData[0]) == ENET_PROTOCOL_MAXIMUM_MTU);
+      if (h.bytes.size() > sizeof(host->packetData[0])) return 1;  // cannot happen: it came from there
+      std::memcpy(host->packetData[0], h.bytes.data(), h.bytes.size());
+      host->receivedData = host->packetData[0];
+      host->receivedDataLength = h.bytes.size();
+      host->receivedAddress = h.from;
       return 0;
     }
     auto who = by_address_.find(AddressKey(from));
@@ -509,7 +515,6 @@ class EnetDriver final : public internal::LinkDriver {
   std::map<enet_uint32, RobotId> by_connect_id_;
   std::map<const ENetPeer*, int64_t> stray_since_;  // unattached peers: when first seen
   std::vector<Held> held_;  // min-heap on release time
-  Held current_{};
   std::vector<int64_t> releases_;
   uint64_t next_order_ = 0;
   std::atomic<int64_t> next_due_ns_{-1};
