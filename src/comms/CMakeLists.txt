@@ -24,3 +24,14 @@ if(CHORUS_CLANGXX_14)
            COMMAND ${PROJECT_SOURCE_DIR}/fuzz/run --smoke --build-dir ${PROJECT_BINARY_DIR}/fuzz-build)
   set_tests_properties(comms_fuzz_smoke PROPERTIES TIMEOUT 1200 LABELS "comms;fuzz")
 endif()
+
+# The ENet driver's tests under valgrind: ENet reads past short datagrams handed to it by the
+# fault injector unless they sit in its own MTU-sized receive buffer, which crashed only now
+# and then without valgrind; with it, the read is reported on every run.
+find_program(CHORUS_VALGRIND valgrind)
+if(CHORUS_VALGRIND)
+  add_test(NAME comms_enet_memcheck
+           COMMAND ${CHORUS_VALGRIND} --error-exitcode=9 --quiet $<TARGET_FILE:test_comms>
+                   --gtest_filter=EnetTransport.*)
+  set_tests_properties(comms_enet_memcheck PROPERTIES TIMEOUT 600 LABELS "comms;memcheck")
+endif()
