@@ -215,6 +215,7 @@ void Agent::Tick(double now_s) {
         s.in_global ? std::min(s.options.frame_init.team_period_s,
                                std::max(s.options.status_period_s, 20.0 * s.last_team_compute_s))
                     : s.options.status_period_s;
+    if (s.support.ended && s.role == Role::kIdle) s.CheckSupport(now_s);
     if (s.team_changed && s.role == Role::kIdle && s.self != RobotId(0) && !s.placed &&
         now_s - s.last_team_s >= period)
       s.AlignTeam(now_s);
@@ -411,6 +412,7 @@ void Agent::Impl::OnWeights(const WeightsMsg& m) {
                   key.from.ToString() + " -> " + key.to.ToString());
     if (!(w >= 0.0 && w <= 1.0)) return Drop("weight outside [0, 1]");
   }
+  NoteRoundWeights(m);
   for (const auto& [key, w] : m.weights) {
     auto it = edge_index.find(key);
     if (it == edge_index.end()) continue;  // a measurement this robot does not have (yet)

@@ -17,6 +17,10 @@
 namespace chorus::distributed {
 
 constexpr double kNever = -std::numeric_limits<double>::infinity();
+// A loop closure whose final weight is at least this was kept by the solve: the rule the
+// centralized solution and the base station use to say which robots a solve joined (GNC
+// rounds its final weights to 0 or 1).
+constexpr double kKeptLoopWeight = 0.5;
 
 struct PeerInfo {
   StatusMsg status;
@@ -113,6 +117,24 @@ struct Agent::Impl {
   // solve does not count: it saw only part of the evidence (a Distance run kept a robot 115 m
   // off on one).
   bool restart_solved = false;
+  // Support of this robot's frame by the last whole-team restart round it completed
+  // (agent_team.cpp: CheckSupport): the final weights of its inter-robot loop closures that
+  // round solved (its own at the round's end, the others' as their owners send them) and the
+  // owners still to send theirs. A robot none of whose loop closures the round kept is joined
+  // to the team by no measurement (the centralized solution leaves such a robot out of its
+  // global frame the same way): it leaves the global frame, and team alignment no longer takes
+  // those loop closures as evidence of its frame (tunnels seed 3: 9 of 23 candidates agreed at
+  // stage 1's tolerance, both solves rejected all 23, and the robot stayed 84 m off, claiming
+  // the global frame). Left alone: robots joined to one another but not to robot 0's.
+  struct SupportCheck {
+    uint64_t round_id = 0;
+    bool ended = false;  // the round ended here and the verdict is still to be taken
+    double end_s = kNever;
+    std::set<RobotId> awaiting, reported;
+    std::map<EdgeKey, double> weights;
+  };
+  SupportCheck support;
+  std::set<EdgeKey> unsupported_loops;  // ordinal 0: team_loops' keys
   // What Agent::graph() shows while a restart round is under way: the estimate the round
   // replaced (with the poses and measurements added since), built when one of the keys changes.
   mutable PoseGraph shown;
@@ -180,6 +202,14 @@ struct Agent::Impl {
   // Takes frame T_world_local (and the estimate it implies), as a first alignment or a
   // re-alignment; `how` is logged.
   void TakeFrame(const Pose3& T, const std::string& how);
+  // At the end of a completed restart round: what SupportCheck needs (`owned`: this robot's
+  // final weights of the inter-robot loop closures it owns, per other robot).
+  void ArmSupportCheck(const std::map<RobotId, std::vector<std::pair<EdgeKey, double>>>& owned,
+                       double now);
+  // Weights a loop closure's owner sent after a round (WeightsMsg).
+  void NoteRoundWeights(const WeightsMsg& m);
+  // The verdict, once every owner has sent its weights or peer_timeout_s has passed.
+  void CheckSupport(double now);
 
   // agent_round.cpp
   void MaybePropose(double now);

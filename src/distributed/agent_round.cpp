@@ -357,8 +357,12 @@ void Agent::Impl::EndRound(const CommandMsg* final_command, RoundStopReason reas
   } else if (round.problem) {
     if (final_command) round.problem->Apply(*final_command);
     round.problem->WriteBack(&graph);
-    if (round.from_initial) restart_solved = true;
-    for (auto& [other, weights] : round.problem->OwnedInterRobotWeights()) {
+    auto owned = round.problem->OwnedInterRobotWeights();
+    if (round.from_initial) {
+      restart_solved = true;
+      ArmSupportCheck(owned, now);
+    }
+    for (auto& [other, weights] : owned) {
       WeightsMsg w;
       w.owner = self;
       w.round_id = round.id;

@@ -92,6 +92,7 @@ void Agent::Impl::AlignTeam(double now) {
   in.planar = graph.planar;
   std::set<RobotId> robots{RobotId(0), self};
   for (const auto& [key, m] : team_loops) {
+    if (unsupported_loops.count(key)) continue;  // a whole-team solve rejected them (CheckSupport)
     auto a = team_anchors.find(m.from), b = team_anchors.find(m.to);
     if (a == team_anchors.end() || b == team_anchors.end()) continue;  // odometry not here yet
     in.loops.push_back(m);
@@ -145,6 +146,60 @@ void Agent::Impl::AlignTeam(double now) {
   }
   if (!far) return;
   TakeFrame(T->second, "re-aligned in the global frame (" + what + ")");
+}
+
+void Agent::Impl::ArmSupportCheck(
+    const std::map<RobotId, std::vector<std::pair<EdgeKey, double>>>& owned, double now) {
+  if (support.round_id != round.id) support = SupportCheck{};
+  support.round_id = round.id;
+  support.ended = true;
+  support.end_s = now;
+  for (const auto& [other, weights] : owned)
+    for (const auto& [key, w] : weights) support.weights[key] = w;
+  // The owners of the others (the smaller id) among the members: those this robot held loop
+  // closures with when the round started. One whose loop closures with this robot the round
+  // skipped sends none; the verdict then waits peer_timeout_s.
+  for (size_t k = 0; k < round.replaced_weights.size() && k < graph.measurements.size(); ++k) {
+    const Measurement& m = graph.measurements[k];
+    if (!m.IsInterRobot()) continue;
+    const RobotId other = m.from.robot == self ? m.to.robot : m.from.robot;
+    if (other < self && round.members.count(other) && !support.reported.count(other))
+      support.awaiting.insert(other);
+  }
+}
+
+void Agent::Impl::NoteRoundWeights(const WeightsMsg& m) {
+  // Weights of the last restart round, also when they come before its end here.
+  const bool current = role == Role::kMember && round.from_initial && m.round_id == round.id;
+  if (m.round_id == 0 || (m.round_id != support.round_id && !current)) return;
+  if (support.round_id != m.round_id) support = SupportCheck{};
+  support.round_id = m.round_id;
+  support.reported.insert(m.owner);
+  support.awaiting.erase(m.owner);
+  for (const auto& [key, w] : m.weights) support.weights[key] = w;
+}
+
+void Agent::Impl::CheckSupport(double now) {
+  if (!support.awaiting.empty() && now - support.end_s <= options.peer_timeout_s) return;
+  support.ended = false;
+  if (!options.frame_init.team || self == RobotId(0) || placed || support.weights.empty()) return;
+  size_t kept = 0;
+  for (const auto& [key, w] : support.weights) {
+    if (w < kKeptLoopWeight) continue;
+    ++kept;
+    unsupported_loops.erase({key.from, key.to, 0});
+  }
+  if (kept > 0 || !in_global) return;
+  for (const auto& [key, w] : support.weights) unsupported_loops.insert({key.from, key.to, 0});
+  std::string why = "restart round " + std::to_string(support.round_id & 0xffffffffu) +
+                    " kept none of its " + std::to_string(support.weights.size()) +
+                    " inter-robot loop closures";
+  if (!support.awaiting.empty()) {
+    why += "; no weights came from:";
+    for (RobotId r : support.awaiting) why.append(" ").append(std::to_string(r.value()));
+  }
+  LeaveFrame(why);
+  team_changed = true;  // align again, without those loop closures
 }
 
 void Agent::Impl::TakeFrame(const Pose3& T, const std::string& how) {

@@ -206,6 +206,133 @@ TEST(TeamFrames, AReAlignmentAfterARestartRoundKeepsTheSolvedEstimate) {
     EXPECT_LT((node.T_world_body.t - solved.pose(id).t).norm(), 1e-9) << id.ToString();
 }
 
+// A robot none of whose loop closures a restart round kept leaves the global frame, and team
+// alignment does not take it back on the same evidence; new evidence does. Robot 2 is a member
+// of a restart round led by robot 0, driven here message by message; robot 1, the owner of
+// robot 2's loop closures, sends their final weights.
+TEST(TeamFrames, ARobotARestartRoundKeptNoLoopClosureOfLeavesTheGlobalFrame) {
+  Agent agent(RobotId(2), Team());
+  ASSERT_TRUE(agent.SetGraph(RobotTwo(), false).ok());
+  agent.Handle({RobotId(1), RobotId(2), FromRobotOne()}, 0.5);
+  agent.Tick(20.0);
+  ASSERT_TRUE(agent.in_global_frame());
+  agent.SetReachable({RobotId(0), RobotId(1)}, 20.0);
+  const uint64_t id = (uint64_t(0) << 32) | 7;
+  const std::vector<RobotId> members{RobotId(0), RobotId(1), RobotId(2)};
+  agent.Handle({RobotId(0), RobotId(2), RoundProposalMsg{RobotId(0), id, members}}, 20.1);
+  RoundStartMsg start;
+  start.leader = RobotId(0);
+  start.round_id = id;
+  start.members = members;
+  start.from_initial = true;
+  agent.Handle({RobotId(0), RobotId(2), start}, 20.2);
+  ASSERT_TRUE(agent.in_restart_round());
+  for (uint32_t r : {0u, 1u}) {
+    PublicPosesMsg ghosts;
+    ghosts.robot = RobotId(r);
+    ghosts.round_id = id;
+    ghosts.in_global_frame = true;
+    agent.Handle({RobotId(r), RobotId(2), ghosts}, 20.3);
+  }
+  CommandMsg finish;
+  finish.leader = RobotId(0);
+  finish.round_id = id;
+  finish.finish = true;
+  agent.Handle({RobotId(0), RobotId(2), finish}, 20.4);
+  ASSERT_FALSE(agent.in_round());
+  WeightsMsg weights;
+  weights.owner = RobotId(1);
+  weights.round_id = id;
+  for (const Measurement& m : Loops(1, 2)) weights.weights.push_back({{m.from, m.to, 0}, 0.0});
+  // The verdict waits for the owner's weights (up to peer_timeout_s).
+  agent.Tick(20.45);
+  EXPECT_TRUE(agent.in_global_frame());
+  agent.Handle({RobotId(1), RobotId(2), weights}, 20.5);
+  agent.Tick(20.6);
+  EXPECT_FALSE(agent.in_global_frame());
+  for (double t = 25.0; t < 120.0; t += 5.0) agent.Tick(t);
+  EXPECT_FALSE(agent.in_global_frame());  // the same loop closures do not place it again
+  EXPECT_EQ(agent.dropped_messages(), 0u) << agent.last_drop_reason();
+
+  // Loop closures the round never judged do: robot 2's true poses, 3 to 33 m from robot 1's.
+  FrameEvidenceMsg more;
+  more.robot = RobotId(1);
+  for (uint64_t i = 0; i < 30; ++i) {
+    Measurement m;
+    m.from = GlobalPoseId(1, i);
+    m.to = GlobalPoseId(2, i + 3);
+    m.T_from_to = (kWorldLocal[1] * Local(1, i)).Inverse() * kWorldLocal[2] * Local(2, i + 3);
+    m.information = Information();
+    more.loops.push_back(m);
+    more.anchors.push_back(AnchorOf(m.from));
+  }
+  agent.Handle({RobotId(1), RobotId(2), more}, 120.0);
+  agent.Tick(125.0);
+  ASSERT_TRUE(agent.in_global_frame());
+  EXPECT_LT((agent.T_world_local().t - kWorldLocal[2].t).norm(), 0.05);
+  EXPECT_EQ(agent.dropped_messages(), 0u) << agent.last_drop_reason();
+}
+
+// A robot a restart round kept a single loop closure of stays in the global frame. Robot 2's
+// loop closures with robot 1 place its frame 1 to 3 m ahead of or behind the truth: they agree
+// within stage 1's drift tolerance (long odometry paths) but no two agree within their own
+// noise (0.1 m; the offsets are along the corridor, which neither a rotation nor a stiff
+// odometry chain can take up), so the whole-team solve keeps one of them.
+TEST(TeamFrames, ARobotARestartRoundKeptOneLoopClosureOfStaysInTheGlobalFrame) {
+  PoseGraph team;
+  for (uint32_t r = 0; r < 3; ++r) {
+    for (uint64_t i = 0; i < 60; ++i) team.poses[GlobalPoseId(r, i)].T_world_body = Local(r, i);
+    for (uint64_t i = 0; i + 1 < 60; ++i) {
+      Measurement m;
+      m.from = GlobalPoseId(r, i);
+      m.to = GlobalPoseId(r, i + 1);
+      m.T_from_to = Local(r, i).Inverse() * Local(r, i + 1);
+      m.information = 1e4 * Information();  // stiff: the chain cannot stretch onto the ring
+      m.known_inlier = true;
+      team.measurements.push_back(m);
+    }
+  }
+  for (const Measurement& m : Loops(0, 1)) team.measurements.push_back(m);
+  const size_t first_ring = team.measurements.size();
+  const double along[6] = {-3.0, 1.0, -2.0, 2.0, -1.0, 3.0};
+  for (int k = 0; k < 6; ++k) {
+    const Pose3 ring =
+        Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(along[k], 0, 0)) * kWorldLocal[2];
+    Measurement m;
+    m.from = GlobalPoseId(1, 50 + k);
+    m.to = GlobalPoseId(2, 10 * k);
+    m.T_from_to = (kWorldLocal[1] * Local(1, m.from.pose.value())).Inverse() * ring *
+                  Local(2, m.to.pose.value());
+    m.information = Information();
+    team.measurements.push_back(m);
+  }
+  BackendOptions o = Team();
+  o.restart_period_s = 5.0;
+  std::vector<Agent> agents;
+  for (auto& [robot, g] : PerRobotGraphs(team)) {
+    agents.emplace_back(robot, o);
+    ASSERT_TRUE(agents.back().SetGraph(g, robot == RobotId(0)).ok());
+  }
+  std::vector<Agent*> ptrs;
+  for (Agent& a : agents) ptrs.push_back(&a);
+  InMemoryDriver driver(ptrs);
+  driver.Run(60.0);
+  // Stage 1 took robot 2 into the global frame on the six...
+  ASSERT_TRUE(agents[2].in_global_frame());
+  // ...a restart round of all three solved it and kept one of the six...
+  bool whole = false;
+  for (const RoundSummary& r : agents[0].led_rounds()) whole = whole || r.members.size() == 3;
+  ASSERT_TRUE(whole);
+  const PoseGraph estimate = TeamEstimate(team, {&agents[0], &agents[1], &agents[2]});
+  size_t kept = 0;
+  for (size_t k = first_ring; k < estimate.measurements.size(); ++k)
+    kept += estimate.measurements[k].weight >= 0.5;
+  EXPECT_EQ(kept, 1u);
+  // ...and robot 2 is joined to the team by it: it stays in the global frame.
+  EXPECT_TRUE(agents[2].in_global_frame());
+  for (const Agent& a : agents) EXPECT_EQ(a.dropped_messages(), 0u) << a.last_drop_reason();
+}
+
 TEST(Rounds, GhostsThatArriveBeforeTheStartAreKept) {
   // Robot 1, in the global frame, owns a loop closure with robot 2; robot 0 leads a round of
   // all three. Robot 2 got the start first and sent its ghosts at once.
