@@ -11,16 +11,13 @@
 #include <vector>
 
 #include "chorus/distributed/agent.h"
+#include "chorus/solver/joined_robots.h"
 #include "local_problem.h"
 #include "round_solver.h"
 
 namespace chorus::distributed {
 
 constexpr double kNever = -std::numeric_limits<double>::infinity();
-// A loop closure whose final weight is at least this was kept by the solve: the rule the
-// centralized solution and the base station use to say which robots a solve joined (GNC
-// rounds its final weights to 0 or 1).
-constexpr double kKeptLoopWeight = 0.5;
 
 struct PeerInfo {
   StatusMsg status;
@@ -120,12 +117,15 @@ struct Agent::Impl {
   // Support of this robot's frame by the last whole-team restart round it completed
   // (agent_team.cpp: CheckSupport): the final weights of its inter-robot loop closures that
   // round solved (its own at the round's end, the others' as their owners send them) and the
-  // owners still to send theirs. A robot none of whose loop closures the round kept is joined
-  // to the team by no measurement (the centralized solution leaves such a robot out of its
-  // global frame the same way): it leaves the global frame, and team alignment no longer takes
-  // those loop closures as evidence of its frame (tunnels seed 3: 9 of 23 candidates agreed at
-  // stage 1's tolerance, both solves rejected all 23, and the robot stayed 84 m off, claiming
-  // the global frame). Left alone: robots joined to one another but not to robot 0's.
+  // owners still to send theirs. A robot the round kept fewer than kMinKeptLoopsToJoin of them
+  // of leaves the global frame (the centralized solution and the base station leave such a
+  // robot out by the same rule, joined_robots.h), and team alignment no longer takes the ones
+  // the round rejected as evidence of its frame (until a later round keeps them), so that the
+  // same evidence does not place it again. Simulated tunnels, seed 3: a robot with no true
+  // inter-robot loop closure at all was placed by stage 1 on agreeing outliers, a restart
+  // round kept 1 of its 437 (an outlier any frame satisfies), and it stayed 84 m off, claiming
+  // the global frame. Left alone: new outliers can place it again (an aliasing group of 3 or 4
+  // the solve keeps together), and robots joined to one another but not to robot 0's.
   struct SupportCheck {
     uint64_t round_id = 0;
     bool ended = false;  // the round ended here and the verdict is still to be taken

@@ -189,17 +189,22 @@ void Agent::Impl::CheckSupport(double now) {
     ++kept;
     unsupported_loops.erase({key.from, key.to, 0});
   }
-  if (kept > 0 || !in_global) return;
-  for (const auto& [key, w] : support.weights) unsupported_loops.insert({key.from, key.to, 0});
-  std::string why = "restart round " + std::to_string(support.round_id & 0xffffffffu) +
-                    " kept none of its " + std::to_string(support.weights.size()) +
-                    " inter-robot loop closures";
+  Log().info("robot {}: restart round {} kept {} of its {} inter-robot loop closures{}", self.value(),
+             support.round_id & 0xffffffffu, kept, support.weights.size(),
+             support.awaiting.empty() ? "" : " (weights missing from some owners)");
+  if (kept >= kMinKeptLoopsToJoin || !in_global) return;
+  for (const auto& [key, w] : support.weights)
+    if (w < kKeptLoopWeight) unsupported_loops.insert({key.from, key.to, 0});
+  std::string why = "restart round " + std::to_string(support.round_id & 0xffffffffu) + " kept " +
+                    std::to_string(kept) + " of its " + std::to_string(support.weights.size()) +
+                    " inter-robot loop closures, fewer than " +
+                    std::to_string(kMinKeptLoopsToJoin) + " confirm a frame";
   if (!support.awaiting.empty()) {
     why += "; no weights came from:";
     for (RobotId r : support.awaiting) why.append(" ").append(std::to_string(r.value()));
   }
   LeaveFrame(why);
-  team_changed = true;  // align again, without those loop closures
+  team_changed = true;  // align again, without the rejected loop closures
 }
 
 void Agent::Impl::TakeFrame(const Pose3& T, const std::string& how) {

@@ -2,11 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 
 #include "base_station_impl.h"
 #include "chorus/common/check.h"
 #include "chorus/common/log.h"
+#include "chorus/solver/joined_robots.h"
 
 namespace chorus::robot {
 
@@ -95,30 +95,17 @@ Status BaseStation::Impl::Solve(double now_s) {
   solved_weights = r->weights;
   solved_edges = g.measurements.size();
 
-  // The global frame: the smallest robot's component through the inter-robot loop closures kept.
-  std::map<RobotId, RobotId> parent;
-  for (RobotId id : team) parent[id] = id;
-  std::function<RobotId(RobotId)> find = [&](RobotId x) {
-    return parent[x] == x ? x : parent[x] = find(parent[x]);
-  };
   BaseSolveRecord rec;
   for (size_t k = 0; k < edges.size() && k < r->weights.size(); ++k) {
-    const Measurement& m = g.measurements[k];
     if (!edges[k].loop_closure) continue;
     ++rec.loop_closures;
-    if (r->weights[k] >= 0.5) {
-      ++rec.inliers;
-      if (m.IsInterRobot()) parent[find(m.from.robot)] = find(m.to.robot);
-    } else {
-      ++rec.outliers;
-    }
+    ++(r->weights[k] >= kKeptLoopWeight ? rec.inliers : rec.outliers);
   }
+  // The global frame: the smallest robot's component through the inter-robot loop closures kept.
   in_global.clear();
-  if (g.HasPose(GlobalPoseId(team.front(), PoseId(0)))) {
-    const RobotId root = find(team.front());
-    for (RobotId id : team)
-      if (find(id) == root && robots.at(id).coarsener.num_nodes() > 0) in_global.insert(id);
-  }
+  if (g.HasPose(GlobalPoseId(team.front(), PoseId(0))))
+    for (RobotId id : JoinedRobots(g.measurements, r->weights, team.front(), team))
+      if (robots.at(id).coarsener.num_nodes() > 0) in_global.insert(id);
   const SolverSummary& s = r->summary;
   rec.index = stats.solves.size() + 1;
   rec.mission_t_s = now_s;

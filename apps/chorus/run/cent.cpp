@@ -2,10 +2,10 @@
 
 #include <cmath>
 #include <fstream>
-#include <functional>
 #include <sstream>
 
 #include "chorus/common/timer.h"
+#include "chorus/solver/joined_robots.h"
 
 namespace chorus::app {
 
@@ -18,22 +18,10 @@ Result<CentralSolve> SolveCentral(const PoseGraph& graph, const SolverOptions& o
   out.time_s = timer.ElapsedSeconds();
   if (!r.ok()) return r.status();
   out.result = std::move(r).value();
-  // Union-find over the robots, joined by the inter-robot loop closures kept.
-  std::map<RobotId, RobotId> parent;
-  for (RobotId r2 : out.result.graph.Robots()) parent[r2] = r2;
-  std::function<RobotId(RobotId)> find = [&](RobotId x) {
-    return parent[x] == x ? x : parent[x] = find(parent[x]);
-  };
-  const auto& ms = out.result.graph.measurements;
-  for (size_t k = 0; k < ms.size(); ++k)
-    if (ms[k].IsInterRobot() && out.result.weights[k] >= 0.5 && parent.count(ms[k].from.robot) &&
-        parent.count(ms[k].to.robot))
-      parent[find(ms[k].from.robot)] = find(ms[k].to.robot);
-  if (!parent.empty()) {
-    const RobotId root = find(parent.begin()->first);
-    for (const auto& [r2, p] : parent)
-      if (find(r2) == root) out.aligned.insert(r2);
-  }
+  // The smallest robot's component through the inter-robot loop closures kept.
+  const std::vector<RobotId> robots = out.result.graph.Robots();
+  if (!robots.empty())
+    out.aligned = JoinedRobots(out.result.graph.measurements, out.result.weights, robots.front(), robots);
   return out;
 }
 

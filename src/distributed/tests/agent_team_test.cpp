@@ -6,6 +6,7 @@
 #include "chorus/distributed/agent.h"
 #include "chorus/distributed/driver.h"
 #include "chorus/distributed/team.h"
+#include "chorus/solver/joined_robots.h"
 
 namespace chorus::distributed {
 namespace {
@@ -206,18 +207,16 @@ TEST(TeamFrames, AReAlignmentAfterARestartRoundKeepsTheSolvedEstimate) {
     EXPECT_LT((node.T_world_body.t - solved.pose(id).t).norm(), 1e-9) << id.ToString();
 }
 
-// A robot none of whose loop closures a restart round kept leaves the global frame, and team
-// alignment does not take it back on the same evidence; new evidence does. Robot 2 is a member
-// of a restart round led by robot 0, driven here message by message; robot 1, the owner of
-// robot 2's loop closures, sends their final weights.
-TEST(TeamFrames, ARobotARestartRoundKeptNoLoopClosureOfLeavesTheGlobalFrame) {
-  Agent agent(RobotId(2), Team());
+// Robot 2, placed in the global frame by robot 1's evidence, is a member of a restart round
+// led by robot 0, driven here message by message to its end; then robot 1, the owner of robot
+// 2's loop closures, sends their final weights: `kept` of them 1, the others 0.
+void RestartRoundKeeping(Agent& agent, size_t kept) {
   ASSERT_TRUE(agent.SetGraph(RobotTwo(), false).ok());
   agent.Handle({RobotId(1), RobotId(2), FromRobotOne()}, 0.5);
   agent.Tick(20.0);
   ASSERT_TRUE(agent.in_global_frame());
   agent.SetReachable({RobotId(0), RobotId(1)}, 20.0);
-  const uint64_t id = (uint64_t(0) << 32) | 7;
+  const uint64_t id = 7;
   const std::vector<RobotId> members{RobotId(0), RobotId(1), RobotId(2)};
   agent.Handle({RobotId(0), RobotId(2), RoundProposalMsg{RobotId(0), id, members}}, 20.1);
   RoundStartMsg start;
@@ -240,19 +239,27 @@ TEST(TeamFrames, ARobotARestartRoundKeptNoLoopClosureOfLeavesTheGlobalFrame) {
   finish.finish = true;
   agent.Handle({RobotId(0), RobotId(2), finish}, 20.4);
   ASSERT_FALSE(agent.in_round());
-  WeightsMsg weights;
-  weights.owner = RobotId(1);
-  weights.round_id = id;
-  for (const Measurement& m : Loops(1, 2)) weights.weights.push_back({{m.from, m.to, 0}, 0.0});
   // The verdict waits for the owner's weights (up to peer_timeout_s).
   agent.Tick(20.45);
   EXPECT_TRUE(agent.in_global_frame());
+  WeightsMsg weights;
+  weights.owner = RobotId(1);
+  weights.round_id = id;
+  for (const Measurement& m : Loops(1, 2))
+    weights.weights.push_back({{m.from, m.to, 0}, weights.weights.size() < kept ? 1.0 : 0.0});
   agent.Handle({RobotId(1), RobotId(2), weights}, 20.5);
   agent.Tick(20.6);
+  EXPECT_EQ(agent.dropped_messages(), 0u) << agent.last_drop_reason();
+}
+
+// A robot none of whose loop closures a restart round kept leaves the global frame, and team
+// alignment does not take it back on the same evidence; new evidence does.
+TEST(TeamFrames, ARobotARestartRoundKeptNoLoopClosureOfLeavesTheGlobalFrame) {
+  Agent agent(RobotId(2), Team());
+  ASSERT_NO_FATAL_FAILURE(RestartRoundKeeping(agent, 0));
   EXPECT_FALSE(agent.in_global_frame());
   for (double t = 25.0; t < 120.0; t += 5.0) agent.Tick(t);
   EXPECT_FALSE(agent.in_global_frame());  // the same loop closures do not place it again
-  EXPECT_EQ(agent.dropped_messages(), 0u) << agent.last_drop_reason();
 
   // Loop closures the round never judged do: robot 2's true poses, 3 to 33 m from robot 1's.
   FrameEvidenceMsg more;
@@ -273,12 +280,30 @@ TEST(TeamFrames, ARobotARestartRoundKeptNoLoopClosureOfLeavesTheGlobalFrame) {
   EXPECT_EQ(agent.dropped_messages(), 0u) << agent.last_drop_reason();
 }
 
-// A robot a restart round kept a single loop closure of stays in the global frame. Robot 2's
-// loop closures with robot 1 place its frame 1 to 3 m ahead of or behind the truth: they agree
+// Two kept loop closures confirm a frame (joined_robots.h): the robot stays.
+TEST(TeamFrames, ARobotARestartRoundKeptTwoLoopClosuresOfStaysInTheGlobalFrame) {
+  Agent agent(RobotId(2), Team());
+  ASSERT_NO_FATAL_FAILURE(RestartRoundKeeping(agent, 2));
+  for (double t = 25.0; t < 60.0; t += 5.0) agent.Tick(t);
+  EXPECT_TRUE(agent.in_global_frame());
+}
+
+// All kept: the robot stays, in the same frame.
+TEST(TeamFrames, ARobotARestartRoundKeptAllLoopClosuresOfStaysInTheGlobalFrame) {
+  Agent agent(RobotId(2), Team());
+  ASSERT_NO_FATAL_FAILURE(RestartRoundKeeping(agent, Loops(1, 2).size()));
+  for (double t = 25.0; t < 60.0; t += 5.0) agent.Tick(t);
+  EXPECT_TRUE(agent.in_global_frame());
+  EXPECT_LT((agent.T_world_local().t - kWorldLocal[2].t).norm(), 0.05);
+}
+
+// A robot a restart round kept a single loop closure of leaves the global frame: one loop
+// closure is satisfied exactly by any frame of a robot nothing else holds. Robot 2's loop
+// closures with robot 1 place its frame 1 to 3 m ahead of or behind the truth: they agree
 // within stage 1's drift tolerance (long odometry paths) but no two agree within their own
 // noise (0.1 m; the offsets are along the corridor, which neither a rotation nor a stiff
 // odometry chain can take up), so the whole-team solve keeps one of them.
-TEST(TeamFrames, ARobotARestartRoundKeptOneLoopClosureOfStaysInTheGlobalFrame) {
+TEST(TeamFrames, ARobotARestartRoundKeptOneLoopClosureOfLeavesTheGlobalFrame) {
   PoseGraph team;
   for (uint32_t r = 0; r < 3; ++r) {
     for (uint64_t i = 0; i < 60; ++i) team.poses[GlobalPoseId(r, i)].T_world_body = Local(r, i);
@@ -316,9 +341,13 @@ TEST(TeamFrames, ARobotARestartRoundKeptOneLoopClosureOfStaysInTheGlobalFrame) {
   std::vector<Agent*> ptrs;
   for (Agent& a : agents) ptrs.push_back(&a);
   InMemoryDriver driver(ptrs);
-  driver.Run(60.0);
+  bool two_was_global = false;
+  driver.Run(60.0, [&](double) {
+    two_was_global = two_was_global || agents[2].in_global_frame();
+    return false;
+  });
   // Stage 1 took robot 2 into the global frame on the six...
-  ASSERT_TRUE(agents[2].in_global_frame());
+  ASSERT_TRUE(two_was_global);
   // ...a restart round of all three solved it and kept one of the six...
   bool whole = false;
   for (const RoundSummary& r : agents[0].led_rounds()) whole = whole || r.members.size() == 3;
@@ -327,9 +356,15 @@ TEST(TeamFrames, ARobotARestartRoundKeptOneLoopClosureOfStaysInTheGlobalFrame) {
   size_t kept = 0;
   for (size_t k = first_ring; k < estimate.measurements.size(); ++k)
     kept += estimate.measurements[k].weight >= 0.5;
-  EXPECT_EQ(kept, 1u);
-  // ...and robot 2 is joined to the team by it: it stays in the global frame.
-  EXPECT_TRUE(agents[2].in_global_frame());
+  ASSERT_EQ(kept, 1u);
+  // ...so robot 2 left the global frame, as the centralized rule leaves it out.
+  EXPECT_FALSE(agents[2].in_global_frame());
+  std::vector<double> w;
+  for (const Measurement& m : estimate.measurements) w.push_back(m.weight);
+  EXPECT_EQ(JoinedRobots(estimate.measurements, w, RobotId(0), {RobotId(0), RobotId(1), RobotId(2)}),
+            (std::set<RobotId>{RobotId(0), RobotId(1)}));
+  EXPECT_TRUE(agents[0].in_global_frame());
+  EXPECT_TRUE(agents[1].in_global_frame());
   for (const Agent& a : agents) EXPECT_EQ(a.dropped_messages(), 0u) << a.last_drop_reason();
 }
 
