@@ -87,6 +87,33 @@ FrameEvidenceMsg FromRobotOne() {
   return e;
 }
 
+// The three robots' poses in their odometry frames and their odometry (information
+// `stiffness` times Information()).
+PoseGraph CorridorOdometry(double stiffness) {
+  PoseGraph team;
+  for (uint32_t r = 0; r < 3; ++r) {
+    for (uint64_t i = 0; i < 60; ++i) team.poses[GlobalPoseId(r, i)].T_world_body = Local(r, i);
+    for (uint64_t i = 0; i + 1 < 60; ++i) {
+      Measurement m;
+      m.from = GlobalPoseId(r, i);
+      m.to = GlobalPoseId(r, i + 1);
+      m.T_from_to = Local(r, i).Inverse() * Local(r, i + 1);
+      m.information = stiffness * Information();
+      m.known_inlier = true;
+      team.measurements.push_back(m);
+    }
+  }
+  return team;
+}
+
+// One agent per robot of `team`, robot 0 in the global frame.
+void MakeAgents(const PoseGraph& team, const BackendOptions& o, std::vector<Agent>* agents) {
+  for (auto& [robot, g] : PerRobotGraphs(team)) {
+    agents->emplace_back(robot, o);
+    ASSERT_TRUE(agents->back().SetGraph(g, robot == RobotId(0)).ok());
+  }
+}
+
 TEST(TeamFrames, EvidenceAboutRobotsItNeverMetAlignsARobot) {
   Agent agent(RobotId(2), Team());
   ASSERT_TRUE(agent.SetGraph(RobotTwo(), false).ok());
@@ -149,28 +176,13 @@ TEST(TeamFrames, HostileEvidenceIsDroppedWithTheReason) {
 // round's solution at the end of a tunnels mission).
 TEST(TeamFrames, AReAlignmentAfterARestartRoundKeepsTheSolvedEstimate) {
   // The three robots of the corridor, each with its odometry and loop closures.
-  PoseGraph team;
-  for (uint32_t r = 0; r < 3; ++r) {
-    for (uint64_t i = 0; i < 60; ++i) team.poses[GlobalPoseId(r, i)].T_world_body = Local(r, i);
-    for (uint64_t i = 0; i + 1 < 60; ++i) {
-      Measurement m;
-      m.from = GlobalPoseId(r, i);
-      m.to = GlobalPoseId(r, i + 1);
-      m.T_from_to = Local(r, i).Inverse() * Local(r, i + 1);
-      m.information = Information();
-      m.known_inlier = true;
-      team.measurements.push_back(m);
-    }
-  }
+  PoseGraph team = CorridorOdometry(1.0);
   for (const auto& loops : {Loops(0, 1), Loops(1, 2)})
     for (const Measurement& m : loops) team.measurements.push_back(m);
   BackendOptions o = Team();
   o.restart_period_s = 5.0;
   std::vector<Agent> agents;
-  for (auto& [robot, g] : PerRobotGraphs(team)) {
-    agents.emplace_back(robot, o);
-    ASSERT_TRUE(agents.back().SetGraph(g, robot == RobotId(0)).ok());
-  }
+  ASSERT_NO_FATAL_FAILURE(MakeAgents(team, o, &agents));
   std::vector<Agent*> ptrs;
   for (Agent& a : agents) ptrs.push_back(&a);
   InMemoryDriver driver(ptrs);
@@ -304,19 +316,7 @@ TEST(TeamFrames, ARobotARestartRoundKeptAllLoopClosuresOfStaysInTheGlobalFrame) 
 // noise (0.1 m; the offsets are along the corridor, which neither a rotation nor a stiff
 // odometry chain can take up), so the whole-team solve keeps one of them.
 TEST(TeamFrames, ARobotARestartRoundKeptOneLoopClosureOfLeavesTheGlobalFrame) {
-  PoseGraph team;
-  for (uint32_t r = 0; r < 3; ++r) {
-    for (uint64_t i = 0; i < 60; ++i) team.poses[GlobalPoseId(r, i)].T_world_body = Local(r, i);
-    for (uint64_t i = 0; i + 1 < 60; ++i) {
-      Measurement m;
-      m.from = GlobalPoseId(r, i);
-      m.to = GlobalPoseId(r, i + 1);
-      m.T_from_to = Local(r, i).Inverse() * Local(r, i + 1);
-      m.information = 1e4 * Information();  // stiff: the chain cannot stretch onto the ring
-      m.known_inlier = true;
-      team.measurements.push_back(m);
-    }
-  }
+  PoseGraph team = CorridorOdometry(1e4);  // stiff: the chains cannot stretch onto the offsets
   for (const Measurement& m : Loops(0, 1)) team.measurements.push_back(m);
   const size_t first_ring = team.measurements.size();
   const double along[6] = {-3.0, 1.0, -2.0, 2.0, -1.0, 3.0};
@@ -334,10 +334,7 @@ TEST(TeamFrames, ARobotARestartRoundKeptOneLoopClosureOfLeavesTheGlobalFrame) {
   BackendOptions o = Team();
   o.restart_period_s = 5.0;
   std::vector<Agent> agents;
-  for (auto& [robot, g] : PerRobotGraphs(team)) {
-    agents.emplace_back(robot, o);
-    ASSERT_TRUE(agents.back().SetGraph(g, robot == RobotId(0)).ok());
-  }
+  ASSERT_NO_FATAL_FAILURE(MakeAgents(team, o, &agents));
   std::vector<Agent*> ptrs;
   for (Agent& a : agents) ptrs.push_back(&a);
   InMemoryDriver driver(ptrs);
