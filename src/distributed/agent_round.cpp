@@ -244,7 +244,8 @@ void Agent::Impl::MaybeBuildProblem(double now) {
     }
   }
   auto problem = LocalProblem::Build(self, graph, round.members, round.ghosts, prior,
-                                     options.max_elimination_degree, DriftGate());
+                                     options.max_elimination_degree, DriftGate(),
+                                     options.fixed_non_members ? &global_neighbor_poses : nullptr);
   if (!problem.ok()) {
     Log().warn("robot {}: cannot join round {}: {}", self.value(), round.id,
                problem.status().ToString());
@@ -253,6 +254,9 @@ void Agent::Impl::MaybeBuildProblem(double now) {
     return;
   }
   round.problem = std::move(problem).value();
+  if (round.problem->num_fixed() > 0)
+    Log().debug("robot {}: round {}: {} loop closures with robots outside it, their poses held",
+                self.value(), round.id, round.problem->num_fixed());
   if (round.problem->skipped() > 0)
     Log().debug("robot {}: round {}: {} owned loop closures wait for the other robot to hold them",
                 self.value(), round.id, round.problem->skipped());

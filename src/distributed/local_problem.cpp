@@ -3,6 +3,7 @@
 #include <algorithm>
 
 #include "chorus/common/check.h"
+#include "chorus/solver/joined_robots.h"
 #include "linearize.h"
 
 namespace chorus::distributed {
@@ -43,7 +44,8 @@ Result<LocalProblem> LocalProblem::Build(RobotId self, const PoseGraph& graph,
                                          const std::set<RobotId>& members,
                                          const std::map<GlobalPoseId, Pose3>& ghosts,
                                          std::optional<Prior> prior, int max_elimination_degree,
-                                         const std::vector<bool>& held_out) {
+                                         const std::vector<bool>& held_out,
+                                         const std::map<GlobalPoseId, Pose3>* fixed) {
   if (!held_out.empty() && held_out.size() != graph.measurements.size())
     return InvalidArgument("held-out flags for " + std::to_string(held_out.size()) +
                            " measurements, the graph has " +
@@ -82,6 +84,27 @@ Result<LocalProblem> LocalProblem::Build(RobotId self, const PoseGraph& graph,
   std::set<int> shared;
   for (size_t k = 0; k < graph.measurements.size(); ++k) {
     const Measurement& m = graph.measurements[k];
+    if (fixed && m.IsInterRobot() && (m.from.robot == self || m.to.robot == self)) {
+      const GlobalPoseId& other = m.from.robot == self ? m.to : m.from;
+      auto held = fixed->find(other);
+      if (!members.count(other.robot) && held != fixed->end() && m.weight >= kKeptLoopWeight) {
+        Factor f;
+        f.measurement = k;
+        f.key = keys[k];
+        CHORUS_ASSIGN_OR_RETURN(const int own, var(m.from.robot == self ? m.from : m.to));
+        f.i = m.from.robot == self ? own : -1;
+        f.j = m.to.robot == self ? own : -1;
+        f.fixed_pose = held->second;
+        f.Z = m.T_from_to;
+        f.information = m.information;
+        f.candidate = !m.known_inlier;
+        f.held_out = false;
+        p.factors_.push_back(f);
+        p.current_.weights.push_back(m.weight);
+        ++p.num_fixed_;
+        continue;
+      }
+    }
     if (!Included(self, m, members)) continue;
     if (m.IsInterRobot()) {
       const GlobalPoseId& mine = m.from.robot == self ? m.from : m.to;
@@ -122,12 +145,18 @@ Result<LocalProblem> LocalProblem::Build(RobotId self, const PoseGraph& graph,
   return p;
 }
 
+void LocalProblem::FactorResidual(const Factor& f, const State& s, Vector6d* r, Matrix6d* Ji,
+                                  Matrix6d* Jj) const {
+  LinearizeBetween(f.Z, f.i >= 0 ? s.poses[f.i] : f.fixed_pose,
+                   f.j >= 0 ? s.poses[f.j] : f.fixed_pose, r, Ji, Jj);
+}
+
 std::vector<double> LocalProblem::SquaredResiduals(const State& s) const {
   std::vector<double> r2(factors_.size());
   Vector6d r;
   for (size_t k = 0; k < factors_.size(); ++k) {
     const Factor& f = factors_[k];
-    LinearizeBetween(f.Z, s.poses[f.i], s.poses[f.j], &r, nullptr, nullptr);
+    FactorResidual(f, s, &r, nullptr, nullptr);
     r2[k] = r.dot(f.information * r);
   }
   return r2;
@@ -153,17 +182,21 @@ void LocalProblem::Linearize(State* s, double damping, double* cost) const {
   for (size_t k = 0; k < factors_.size(); ++k) {
     const Factor& f = factors_[k];
     const double w = s->weights[k];
-    LinearizeBetween(f.Z, s->poses[f.i], s->poses[f.j], &r, &Ji, &Jj);
+    FactorResidual(f, *s, &r, &Ji, &Jj);
     c += 0.5 * w * r.dot(f.information * r);
     if (w <= 0.0) continue;
     const Matrix6d WI = w * f.information;
     const Eigen::Matrix<double, 6, 6> JiT_W = Ji.transpose() * WI;
     const Eigen::Matrix<double, 6, 6> JjT_W = Jj.transpose() * WI;
-    s->system.AddHessian(f.i, f.i, JiT_W * Ji);
-    s->system.AddHessian(f.j, f.j, JjT_W * Jj);
-    s->system.AddHessian(f.i, f.j, JiT_W * Jj);
-    s->system.AddGradient(f.i, JiT_W * r);
-    s->system.AddGradient(f.j, JjT_W * r);
+    if (f.i >= 0) {
+      s->system.AddHessian(f.i, f.i, JiT_W * Ji);
+      s->system.AddGradient(f.i, JiT_W * r);
+    }
+    if (f.j >= 0) {
+      s->system.AddHessian(f.j, f.j, JjT_W * Jj);
+      s->system.AddGradient(f.j, JjT_W * r);
+    }
+    if (f.i >= 0 && f.j >= 0) s->system.AddHessian(f.i, f.j, JiT_W * Jj);
   }
   if (prior_) {
     const auto& [v, prior] = *prior_;
@@ -289,7 +322,8 @@ void LocalProblem::WriteBack(PoseGraph* graph) const {
   for (size_t v = 0; v < ids_.size(); ++v)
     if (own_[v]) graph->pose(ids_[v]) = current_.poses[v];
   for (size_t k = 0; k < factors_.size(); ++k)
-    graph->measurements[factors_[k].measurement].weight = current_.weights[k];
+    if (factors_[k].i >= 0 && factors_[k].j >= 0)  // a non-member's owner decides those
+      graph->measurements[factors_[k].measurement].weight = current_.weights[k];
 }
 
 std::map<RobotId, std::vector<std::pair<EdgeKey, double>>> LocalProblem::OwnedInterRobotWeights()
@@ -297,7 +331,7 @@ std::map<RobotId, std::vector<std::pair<EdgeKey, double>>> LocalProblem::OwnedIn
   std::map<RobotId, std::vector<std::pair<EdgeKey, double>>> out;
   for (size_t k = 0; k < factors_.size(); ++k) {
     const Factor& f = factors_[k];
-    if (f.key.from.robot == f.key.to.robot) continue;
+    if (f.key.from.robot == f.key.to.robot || f.i < 0 || f.j < 0) continue;
     const RobotId other = f.key.from.robot == self_ ? f.key.to.robot : f.key.from.robot;
     out[other].push_back({f.key, current_.weights[k]});
   }

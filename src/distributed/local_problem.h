@@ -36,11 +36,15 @@ class LocalProblem {
   // `held_out` (empty, or one flag per measurement of `graph`): owned candidates the drift gate
   // found inconsistent with the round's initial estimate; GNC keeps them at weight 0 while
   // mu < 1, as the centralized solver does with its robust initialization's gate.
+  // `fixed` (optional): poses of robots outside `members`; a loop closure of this robot with
+  // one of them (owned or not, not rejected: weight >= kKeptLoopWeight) enters as a candidate with that
+  // end held there (BackendOptions::fixed_non_members). Its weight is not written back.
   static Result<LocalProblem> Build(RobotId self, const PoseGraph& graph,
                                     const std::set<RobotId>& members,
                                     const std::map<GlobalPoseId, Pose3>& ghosts,
                                     std::optional<Prior> prior, int max_elimination_degree,
-                                    const std::vector<bool>& held_out = {});
+                                    const std::vector<bool>& held_out = {},
+                                    const std::map<GlobalPoseId, Pose3>* fixed = nullptr);
 
   // Own poses that `other`'s loop closures with this robot touch.
   static std::vector<GlobalPoseId> PosesSharedWith(RobotId self, const PoseGraph& graph,
@@ -66,12 +70,15 @@ class LocalProblem {
   size_t num_owned() const { return factors_.size(); }
   // Owned loop closures left out for want of the other end's ghost.
   size_t skipped() const { return skipped_; }
+  // Loop closures with a non-member's pose held fixed (`fixed` of Build).
+  size_t num_fixed() const { return num_fixed_; }
 
  private:
   struct Factor {
     size_t measurement;  // index into the robot's graph.measurements
     EdgeKey key;
-    int i, j;  // variable indices
+    int i, j;  // variable indices; -1: the end held at fixed_pose
+    Pose3 fixed_pose;
     Pose3 Z;
     Matrix6d information;
     bool candidate;  // may be rejected by GNC (not a known inlier)
@@ -86,6 +93,9 @@ class LocalProblem {
     size_t num_exported = 0;  // variables of the reported system
   };
 
+  // Residual of factor k at `state` (Jacobians of the ends that are variables, if asked).
+  void FactorResidual(const Factor& f, const State& state, Vector6d* r, Matrix6d* Ji,
+                      Matrix6d* Jj) const;
   void Linearize(State* state, double damping, double* cost) const;
   double Cost(const State& state) const;
   std::vector<double> SquaredResiduals(const State& state) const;
@@ -102,6 +112,7 @@ class LocalProblem {
   std::optional<std::pair<int, Prior>> prior_;
   int max_elimination_degree_ = 2;
   size_t skipped_ = 0;
+  size_t num_fixed_ = 0;
   State current_, previous_;
   uint64_t round_id_ = 0;
 };

@@ -93,6 +93,7 @@ std::vector<Key> Keys(BackendOptions* o) {
       Scalar("initial_least_squares", &o->initial_least_squares),
       Scalar("drift_gate", &o->drift_gate),
       Scalar("drift_gate_probability", &o->drift_gate_probability),
+      Scalar("fixed_non_members", &o->fixed_non_members),
       Scalar("max_iterations_per_round", &o->max_iterations_per_round),
       Scalar("max_elimination_degree", &o->max_elimination_degree),
       Scalar("prior_precision", &o->prior_precision),

@@ -365,6 +365,59 @@ TEST(TeamFrames, ARobotARestartRoundKeptOneLoopClosureOfLeavesTheGlobalFrame) {
   for (const Agent& a : agents) EXPECT_EQ(a.dropped_messages(), 0u) << a.last_drop_reason();
 }
 
+// BackendOptions::fixed_non_members: robot 1, alone (robot 0 out of range), holds a loop
+// closure between its last pose and a pose of robot 0 whose public estimate it has; its
+// odometry turned slowly left, leaving its last pose 0.8 m off (beyond the loop closure's
+// noise bound, so that the round runs GNC). With the option its round pulls that pose onto
+// robot 0's; without it the loop closure waits for a round with robot 0 and the estimate
+// stays as it was.
+double EndErrorAfterARoundAlone(bool fixed_non_members) {
+  const double yaw_per_step = 0.8 / 45.0;
+  const Pose3 step(Eigen::Quaterniond(Eigen::AngleAxisd(yaw_per_step, Eigen::Vector3d::UnitZ())),
+                   Eigen::Vector3d(1.0, 0.0, 0.0));
+  PoseGraph g;
+  Pose3 T = At(0.0);
+  for (uint64_t i = 0; i <= 10; ++i) {
+    g.poses[GlobalPoseId(1, i)].T_world_body = T;
+    if (i == 10) break;
+    Measurement m;
+    m.from = GlobalPoseId(1, i);
+    m.to = GlobalPoseId(1, i + 1);
+    m.T_from_to = step;
+    m.information = Information();
+    m.known_inlier = true;
+    g.measurements.push_back(m);
+    T = T * step;
+  }
+  Measurement loop;  // robot 0's pose 10 is at x = 10, robot 1's last pose at the same place
+  loop.from = GlobalPoseId(0, 10);
+  loop.to = GlobalPoseId(1, 10);
+  loop.T_from_to = At(10.0).Inverse() * Pose3(T.q, At(10.0).t);
+  loop.information = Information();
+  g.measurements.push_back(loop);
+  BackendOptions o;
+  o.fixed_non_members = fixed_non_members;
+  Agent agent(RobotId(1), o);
+  EXPECT_TRUE(agent.SetGraph(g, true).ok());
+  PublicPosesMsg zero;  // robot 0's public estimate, from when it was in range
+  zero.robot = RobotId(0);
+  zero.in_global_frame = true;
+  zero.poses.push_back({GlobalPoseId(0, 10), At(10.0)});
+  agent.Handle({RobotId(0), RobotId(1), zero}, 0.0);
+  agent.SetReachable({}, 0.0);
+  for (double t = 0.0; t < 10.0; t += 0.05) agent.Tick(t);
+  EXPECT_FALSE(agent.led_rounds().empty());
+  EXPECT_EQ(agent.dropped_messages(), 0u) << agent.last_drop_reason();
+  return (agent.graph().pose(GlobalPoseId(1, 10)).t - At(10.0).t).norm();
+}
+
+TEST(Rounds, ALoopClosureWithARobotOutOfRangeHoldsARoundWithTheOption) {
+  const double without = EndErrorAfterARoundAlone(false);
+  const double with = EndErrorAfterARoundAlone(true);
+  EXPECT_NEAR(without, 0.8, 0.03);
+  EXPECT_LT(with, 0.2);
+}
+
 TEST(Rounds, GhostsThatArriveBeforeTheStartAreKept) {
   // Robot 1, in the global frame, owns a loop closure with robot 2; robot 0 leads a round of
   // all three. Robot 2 got the start first and sent its ghosts at once.

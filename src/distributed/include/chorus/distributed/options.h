@@ -121,6 +121,14 @@ struct BackendOptions {
   // probability (6 dof) keep weight 0 until the GNC surrogate is TLS-like (mu >= 1).
   bool drift_gate = true;
   double drift_gate_probability = 0.999;
+  // Loop closures with robots in the global frame but outside a round (out of range under
+  // Distance, or not answering) enter it with the other robot's pose held at its last public
+  // estimate (block-coordinate descent), so that a cluster keeps to the team's frame instead of
+  // optimizing as if the others were not there. They are GNC candidates of the member that
+  // holds them, whichever robot owns them; their weights stay in the round (the owner decides
+  // them in rounds with both robots), and one the owner rejected stays out. Off: they wait for
+  // a round with both robots.
+  bool fixed_non_members = false;
   // Restart rounds: a leader whose round includes robot 0 and every robot it knows to be in the
   // global frame starts it from the stage 1 estimate (each member's frame applied to its
   // odometry, its drift gate decided afresh against that) when at least this long passed since
