@@ -49,6 +49,8 @@ int Find(std::vector<int>& parent, int x) {
 bool ReducedSolver::Solve(const ReducedProblem& p, double gauge_precision,
                           std::vector<Vector6d>* dx) {
   const int n = static_cast<int>(p.vars.size());
+  dx->clear();
+  if (n == 0) return true;  // nothing to solve (CHOLMOD rejects an empty matrix)
   // Gauge: components of the block graph without an anchor get a prior on their smallest var.
   std::vector<int> parent(n);
   std::iota(parent.begin(), parent.end(), 0);

@@ -265,8 +265,17 @@ Result<RoundSolver::Decision> RoundSolver::StepImpl(
         return Commands(reports, false, false, WeightUpdate::kClassify);
       }
       // Every residual within the bound (and none held out by the drift gate).
-      if (!kernel_ || agg.candidates == 0 || (agg.max_r2 <= c2_ && agg.held_out == 0))
-        return Finish(reports, RoundStopReason::kConverged);
+      if (!kernel_ || agg.candidates == 0 || (agg.max_r2 <= c2_ && agg.held_out == 0)) {
+        // Nothing for GNC to judge. Without the least-squares attempt (cap 0) nothing has
+        // solved the estimate yet: the refinement solves it at the present weights, as the
+        // centralized solver's least-squares step does.
+        if (!kernel_ || cap > 0 || system_->problem.vars.empty())
+          return Finish(reports, RoundStopReason::kConverged);
+        phase_ = Phase::kRefine;
+        solve_iterations_ = 0;
+        refinement_pass_ = 0;
+        return Commands(reports, true, false, WeightUpdate::kNone);
+      }
       mu_ = kernel_->InitialMu(agg.max_r2, c2_);
       phase_ = Phase::kGncWeights;
       return Commands(reports, false, false, WeightUpdate::kGnc);

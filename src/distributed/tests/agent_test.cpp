@@ -3,6 +3,7 @@
 #include "chorus/distributed/agent.h"
 #include "chorus/distributed/driver.h"
 #include "chorus/distributed/team.h"
+#include "chorus/geometry/random.h"
 #include "chorus/solver/pose_graph_solver.h"
 #include "local_problem.h"
 #include "team_fixture.h"
@@ -176,6 +177,35 @@ TEST(Agent, LostMemberEndsRoundAndRejoins) {
   const auto central = SolvePoseGraph(tp.graph, CentralOptions(RobustKernel::kTls));
   ASSERT_TRUE(central.ok());
   EXPECT_LT(MaxPositionError(TeamEstimate(tp.graph, team.cptrs()), central->graph), 0.05);
+}
+
+// With initial_least_squares off (the default) a round makes no least-squares attempt before
+// GNC; when every loop closure's residual is within the noise bound GNC has nothing to judge,
+// and the round still solves the estimate (it used to end at once, unsolved). The team starts
+// at the least-squares solution with every pose but the gauge's (robot 0's first) moved by
+// about 2 cm and 0.1 degrees.
+TEST(Agent, ARoundWithEveryResidualWithinTheBoundSolvesTheEstimate) {
+  const auto tp = testing::MakeTeamProblem(3, 1.5, 0.0, 6);
+  const auto central = SolvePoseGraph(tp.graph, CentralOptions(RobustKernel::kNone));
+  ASSERT_TRUE(central.ok());
+  PoseGraph start = central->graph;
+  std::mt19937_64 rng(7);
+  for (auto& [id, node] : start.poses)
+    if (id != GlobalPoseId(0, 0)) node.T_world_body = PerturbPose(node.T_world_body, rng, 0.02, 0.002);
+  ASSERT_GT(MaxPositionError(start, central->graph), 0.04);
+  Team team = MakeTeam(start, BackendOptions{}, false);
+  InMemoryDriver driver(team.ptrs());
+  driver.RunUntilQuiet(60.0);
+  ASSERT_FALSE(team.agents[0].led_rounds().empty());
+  const RoundSummary& r = team.agents[0].led_rounds().front();
+  ASSERT_EQ(r.members.size(), 3u);
+  ASSERT_GT(r.candidates, 0u);
+  ASSERT_EQ(r.gnc_iterations, 0);  // every residual within the bound: no GNC
+  EXPECT_EQ(r.stop_reason, RoundStopReason::kConverged);
+  EXPECT_GT(r.lm_iterations, 0);
+  EXPECT_LT(r.final_cost, 0.9 * r.initial_cost);
+  EXPECT_NEAR(r.final_cost, central->summary.final_cost, 1e-3 * central->summary.final_cost);
+  EXPECT_LT(MaxPositionError(TeamEstimate(start, team.cptrs()), central->graph), 0.02);
 }
 
 // Three robots on 1.5 laps with restart rounds every 5 s (peers lost after 2 s), run until the

@@ -58,5 +58,14 @@ TEST(ReducedSolver, LeavesTheSignalHandlersAlone) {
   }
 }
 
+// A round whose poses are all eliminated or held (a robot's first and only pose) leaves no
+// variable: the solve is empty (CHOLMOD crashed on the empty matrix).
+TEST(ReducedSolver, AnEmptyProblemHasAnEmptySolution) {
+  ReducedSolver solver;
+  std::vector<Vector6d> dx(3, Vector6d::Ones());
+  EXPECT_TRUE(solver.Solve(ReducedProblem{}, 1e8, &dx));
+  EXPECT_TRUE(dx.empty());
+}
+
 }  // namespace
 }  // namespace chorus::distributed
