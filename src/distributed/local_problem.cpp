@@ -137,6 +137,12 @@ Result<LocalProblem> LocalProblem::Build(RobotId self, const PoseGraph& graph,
   if (prior) {
     CHORUS_ASSIGN_OR_RETURN(int v, var(prior->pose));
     p.prior_ = std::make_pair(v, *prior);
+    // Held poses fix the gauge of a cluster without robot 0: the prior then only keeps the
+    // system regular. At full precision it pinned a robot alone to the frame stage 1 gave it,
+    // and GNC rejected every loop closure with the held poses once that frame was off (tunnels
+    // Distance: a robot with 663 true inter-robot loop closures kept 0 of 459).
+    if (!members.count(RobotId(0)) && p.num_fixed_ >= kMinKeptLoopsToJoin)
+      p.prior_->second.precision = std::min(p.prior_->second.precision, kHeldGaugePriorPrecision);
   }
   p.eligible_.resize(p.ids_.size());
   for (size_t v = 0; v < p.ids_.size(); ++v)
@@ -335,6 +341,13 @@ std::map<RobotId, std::vector<std::pair<EdgeKey, double>>> LocalProblem::OwnedIn
     const RobotId other = f.key.from.robot == self_ ? f.key.to.robot : f.key.from.robot;
     out[other].push_back({f.key, current_.weights[k]});
   }
+  return out;
+}
+
+std::vector<std::pair<EdgeKey, double>> LocalProblem::FixedLoopWeights() const {
+  std::vector<std::pair<EdgeKey, double>> out;
+  for (size_t k = 0; k < factors_.size(); ++k)
+    if (factors_[k].i < 0 || factors_[k].j < 0) out.push_back({factors_[k].key, current_.weights[k]});
   return out;
 }
 

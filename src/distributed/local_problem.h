@@ -26,6 +26,10 @@ struct Prior {
   double precision = 1e8;
 };
 
+// Precision (translation in m, rotation in rad) of a cluster's prior when held poses fix its
+// gauge (Build's `fixed`).
+inline constexpr double kHeldGaugePriorPrecision = 1.0;
+
 class LocalProblem {
  public:
   // `graph` holds the robot's own poses (in the global frame) and every measurement touching
@@ -39,6 +43,8 @@ class LocalProblem {
   // `fixed` (optional): poses of robots outside `members`; a loop closure of this robot with
   // one of them (owned or not, not rejected: weight >= kKeptLoopWeight) enters as a candidate with that
   // end held there (BackendOptions::fixed_non_members). Its weight is not written back.
+  // With at least kMinKeptLoopsToJoin such loop closures in a cluster without robot 0, the
+  // prior's precision is at most kHeldGaugePriorPrecision: the held poses fix the gauge.
   static Result<LocalProblem> Build(RobotId self, const PoseGraph& graph,
                                     const std::set<RobotId>& members,
                                     const std::map<GlobalPoseId, Pose3>& ghosts,
@@ -67,6 +73,8 @@ class LocalProblem {
   void WriteBack(PoseGraph* graph) const;
   // Final weights of owned inter-robot measurements, for the other robot.
   std::map<RobotId, std::vector<std::pair<EdgeKey, double>>> OwnedInterRobotWeights() const;
+  // Final weights of the loop closures with a non-member's pose held fixed (not written back).
+  std::vector<std::pair<EdgeKey, double>> FixedLoopWeights() const;
   size_t num_owned() const { return factors_.size(); }
   // Owned loop closures left out for want of the other end's ghost.
   size_t skipped() const { return skipped_; }
