@@ -222,34 +222,41 @@ TEST(TeamFrames, AReAlignmentAfterARestartRoundKeepsTheSolvedEstimate) {
 // Robot 2, placed in the global frame by robot 1's evidence, is a member of a restart round
 // led by robot 0, driven here message by message to its end; then robot 1, the owner of robot
 // 2's loop closures, sends their final weights: `kept` of them 1, the others 0.
-void RestartRoundKeeping(Agent& agent, size_t kept) {
+// Robot 2, taken into the global frame by robot 1's evidence, in a round that robot 1's final
+// weights say kept `kept` of its loop closures with robot 1: a restart round of all three
+// (led by robot 0), or with `restart` false a round of robots 1 and 2 alone (led by robot 1).
+void RestartRoundKeeping(Agent& agent, size_t kept, bool restart = true) {
   ASSERT_TRUE(agent.SetGraph(RobotTwo(), false).ok());
   agent.Handle({RobotId(1), RobotId(2), FromRobotOne()}, 0.5);
   agent.Tick(20.0);
   ASSERT_TRUE(agent.in_global_frame());
   agent.SetReachable({RobotId(0), RobotId(1)}, 20.0);
   const uint64_t id = 7;
-  const std::vector<RobotId> members{RobotId(0), RobotId(1), RobotId(2)};
-  agent.Handle({RobotId(0), RobotId(2), RoundProposalMsg{RobotId(0), id, members}}, 20.1);
+  const RobotId leader(restart ? 0 : 1);
+  std::vector<RobotId> members{RobotId(1), RobotId(2)};
+  if (restart) members.insert(members.begin(), RobotId(0));
+  agent.Handle({leader, RobotId(2), RoundProposalMsg{leader, id, members}}, 20.1);
   RoundStartMsg start;
-  start.leader = RobotId(0);
+  start.leader = leader;
   start.round_id = id;
   start.members = members;
-  start.from_initial = true;
-  agent.Handle({RobotId(0), RobotId(2), start}, 20.2);
-  ASSERT_TRUE(agent.in_restart_round());
-  for (uint32_t r : {0u, 1u}) {
+  start.from_initial = restart;
+  agent.Handle({leader, RobotId(2), start}, 20.2);
+  ASSERT_TRUE(agent.in_round());
+  ASSERT_EQ(agent.in_restart_round(), restart);
+  for (RobotId r : members) {
+    if (r == RobotId(2)) continue;
     PublicPosesMsg ghosts;
-    ghosts.robot = RobotId(r);
+    ghosts.robot = r;
     ghosts.round_id = id;
     ghosts.in_global_frame = true;
-    agent.Handle({RobotId(r), RobotId(2), ghosts}, 20.3);
+    agent.Handle({r, RobotId(2), ghosts}, 20.3);
   }
   CommandMsg finish;
-  finish.leader = RobotId(0);
+  finish.leader = leader;
   finish.round_id = id;
   finish.finish = true;
-  agent.Handle({RobotId(0), RobotId(2), finish}, 20.4);
+  agent.Handle({leader, RobotId(2), finish}, 20.4);
   ASSERT_FALSE(agent.in_round());
   // The verdict waits for the owner's weights (up to peer_timeout_s).
   agent.Tick(20.45);
@@ -307,6 +314,33 @@ TEST(TeamFrames, ARobotARestartRoundKeptAllLoopClosuresOfStaysInTheGlobalFrame) 
   for (double t = 25.0; t < 60.0; t += 5.0) agent.Tick(t);
   EXPECT_TRUE(agent.in_global_frame());
   EXPECT_LT((agent.T_world_local().t - kWorldLocal[2].t).norm(), 0.05);
+}
+
+// With fixed_non_members a cluster's round judges a robot as a restart round does (it solves
+// the loop closures with robots outside it too); without the option it does not (it solves
+// only those with its members, which may not be a robot's evidence).
+TEST(TeamFrames, AClusterRoundJudgesARobotOnlyWithFixedNonMembers) {
+  BackendOptions o = Team();
+  Agent without(RobotId(2), o);
+  ASSERT_NO_FATAL_FAILURE(RestartRoundKeeping(without, 0, false));
+  for (double t = 25.0; t < 60.0; t += 5.0) without.Tick(t);
+  EXPECT_TRUE(without.in_global_frame());
+
+  o.fixed_non_members = true;
+  Agent none(RobotId(2), o);
+  ASSERT_NO_FATAL_FAILURE(RestartRoundKeeping(none, 0, false));
+  EXPECT_FALSE(none.in_global_frame());
+  for (double t = 25.0; t < 60.0; t += 5.0) none.Tick(t);
+  EXPECT_FALSE(none.in_global_frame());
+
+  Agent one(RobotId(2), o);
+  ASSERT_NO_FATAL_FAILURE(RestartRoundKeeping(one, 1, false));
+  EXPECT_FALSE(one.in_global_frame());
+
+  Agent two(RobotId(2), o);
+  ASSERT_NO_FATAL_FAILURE(RestartRoundKeeping(two, 2, false));
+  for (double t = 25.0; t < 60.0; t += 5.0) two.Tick(t);
+  EXPECT_TRUE(two.in_global_frame());
 }
 
 // A robot a restart round kept a single loop closure of leaves the global frame: one loop
@@ -416,6 +450,52 @@ TEST(Rounds, ALoopClosureWithARobotOutOfRangeHoldsARoundWithTheOption) {
   const double with = EndErrorAfterARoundAlone(true);
   EXPECT_NEAR(without, 0.8, 0.03);
   EXPECT_LT(with, 0.2);
+}
+
+// With fixed_non_members a robot alone whose whole frame is off (stage 1 put it 3 m to the
+// side) follows the held poses of robot 0 that its 20 loop closures name: they, not the prior
+// on its first pose, fix the round's gauge. (At the prior's full precision its first pose stayed
+// put and GNC rejected all 20.)
+TEST(Rounds, HeldPosesMoveARobotAloneWhoseFrameIsOff) {
+  const Pose3 off(Eigen::Quaterniond::Identity(), Eigen::Vector3d(0.0, 3.0, 0.0));
+  PoseGraph g;
+  for (uint64_t i = 0; i < 20; ++i) {
+    g.poses[GlobalPoseId(1, i)].T_world_body = off * At(double(i));
+    if (i > 0) {
+      Measurement m;
+      m.from = GlobalPoseId(1, i - 1);
+      m.to = GlobalPoseId(1, i);
+      m.T_from_to = At(1.0);
+      m.information = Information();
+      m.known_inlier = true;
+      g.measurements.push_back(m);
+    }
+  }
+  PublicPosesMsg zero;  // robot 0's public estimate, from when it was in range
+  zero.robot = RobotId(0);
+  zero.in_global_frame = true;
+  for (uint64_t i = 0; i < 20; ++i) {
+    Measurement loop;  // robot 0's pose i and robot 1's pose i are at one place
+    loop.from = GlobalPoseId(0, i);
+    loop.to = GlobalPoseId(1, i);
+    loop.T_from_to = Pose3::Identity();
+    loop.information = Information();
+    g.measurements.push_back(loop);
+    zero.poses.push_back({GlobalPoseId(0, i), At(double(i))});
+  }
+  BackendOptions o;
+  o.fixed_non_members = true;
+  Agent agent(RobotId(1), o);
+  ASSERT_TRUE(agent.SetGraph(g, true).ok());
+  agent.Handle({RobotId(0), RobotId(1), zero}, 0.0);
+  agent.SetReachable({}, 0.0);
+  for (double t = 0.0; t < 10.0; t += 0.05) agent.Tick(t);
+  ASSERT_FALSE(agent.led_rounds().empty());
+  EXPECT_EQ(agent.led_rounds().back().inliers, 20u);
+  for (uint64_t i = 0; i < 20; ++i)
+    EXPECT_LT((agent.graph().pose(GlobalPoseId(1, i)).t - At(double(i)).t).norm(), 0.05) << i;
+  EXPECT_TRUE(agent.in_global_frame());
+  EXPECT_EQ(agent.dropped_messages(), 0u) << agent.last_drop_reason();
 }
 
 TEST(Rounds, GhostsThatArriveBeforeTheStartAreKept) {
