@@ -47,7 +47,6 @@ struct Round {
   // round ends before it converged (a from-scratch solve cut short is worse than what it
   // replaced).
   bool from_initial = false;
-  size_t measurements_at_start = 0;  // graph.measurements' size when this robot entered
   std::map<GlobalPoseId, Pose3> replaced_poses;
   std::vector<double> replaced_weights;
   std::map<EdgeKey, bool> replaced_gate;
@@ -127,15 +126,8 @@ struct Agent::Impl {
   // round kept 1 of its 437 (an outlier any frame satisfies), and it stayed 84 m off, claiming
   // the global frame. Left alone: new outliers can place it again (an aliasing group of 3 or 4
   // the solve keeps together), and robots joined to one another but not to robot 0's.
-  // With BackendOptions::fixed_non_members a cluster's round is judged too: it then solves the
-  // loop closures with the robots outside it as well (their poses held), so it sees the
-  // robot's whole frame evidence, and under the Distance scenario whole-team rounds are rare
-  // (simulated tunnels, seed 3: the same robot kept the frame 60 m off through a mission of
-  // cluster rounds). Without the option a cluster's round sees only the loop closures with its
-  // members, which may be all of a robot's outliers and none of its evidence.
   struct SupportCheck {
     uint64_t round_id = 0;
-    bool restart = false;
     bool ended = false;  // the round ended here and the verdict is still to be taken
     double end_s = kNever;
     std::set<RobotId> awaiting, reported;
@@ -210,12 +202,10 @@ struct Agent::Impl {
   // Takes frame T_world_local (and the estimate it implies), as a first alignment or a
   // re-alignment; `how` is logged.
   void TakeFrame(const Pose3& T, const std::string& how);
-  // At the end of a completed round that judges support (a restart round; any round with
-  // fixed_non_members): what SupportCheck needs (`owned`: this robot's final weights of the
-  // inter-robot loop closures it owns, per other robot; `fixed`: of those with a non-member).
-  bool JudgesSupport() const { return round.from_initial || options.fixed_non_members; }
+  // At the end of a completed restart round: what SupportCheck needs (`owned`: this robot's
+  // final weights of the inter-robot loop closures it owns, per other robot).
   void ArmSupportCheck(const std::map<RobotId, std::vector<std::pair<EdgeKey, double>>>& owned,
-                       const std::vector<std::pair<EdgeKey, double>>& fixed, double now);
+                       double now);
   // Weights a loop closure's owner sent after a round (WeightsMsg).
   void NoteRoundWeights(const WeightsMsg& m);
   // The verdict, once every owner has sent its weights or peer_timeout_s has passed.

@@ -165,7 +165,6 @@ void Agent::Impl::EnterRound(uint64_t id, RobotId leader, const std::set<RobotId
   }
   role = Role::kMember;
   role_since_s = now;
-  round.measurements_at_start = graph.measurements.size();
   round.id = id;
   round.leader = leader;
   round.members = members;
@@ -363,8 +362,10 @@ void Agent::Impl::EndRound(const CommandMsg* final_command, RoundStopReason reas
     if (final_command) round.problem->Apply(*final_command);
     round.problem->WriteBack(&graph);
     auto owned = round.problem->OwnedInterRobotWeights();
-    if (round.from_initial) restart_solved = true;
-    if (JudgesSupport()) ArmSupportCheck(owned, round.problem->FixedLoopWeights(), now);
+    if (round.from_initial) {
+      restart_solved = true;
+      ArmSupportCheck(owned, now);
+    }
     for (auto& [other, weights] : owned) {
       WeightsMsg w;
       w.owner = self;

@@ -149,20 +149,17 @@ void Agent::Impl::AlignTeam(double now) {
 }
 
 void Agent::Impl::ArmSupportCheck(
-    const std::map<RobotId, std::vector<std::pair<EdgeKey, double>>>& owned,
-    const std::vector<std::pair<EdgeKey, double>>& fixed, double now) {
+    const std::map<RobotId, std::vector<std::pair<EdgeKey, double>>>& owned, double now) {
   if (support.round_id != round.id) support = SupportCheck{};
   support.round_id = round.id;
-  support.restart = round.from_initial;
   support.ended = true;
   support.end_s = now;
   for (const auto& [other, weights] : owned)
     for (const auto& [key, w] : weights) support.weights[key] = w;
-  for (const auto& [key, w] : fixed) support.weights[key] = w;
   // The owners of the others (the smaller id) among the members: those this robot held loop
   // closures with when the round started. One whose loop closures with this robot the round
   // skipped sends none; the verdict then waits peer_timeout_s.
-  for (size_t k = 0; k < round.measurements_at_start && k < graph.measurements.size(); ++k) {
+  for (size_t k = 0; k < round.replaced_weights.size() && k < graph.measurements.size(); ++k) {
     const Measurement& m = graph.measurements[k];
     if (!m.IsInterRobot()) continue;
     const RobotId other = m.from.robot == self ? m.to.robot : m.from.robot;
@@ -172,8 +169,8 @@ void Agent::Impl::ArmSupportCheck(
 }
 
 void Agent::Impl::NoteRoundWeights(const WeightsMsg& m) {
-  // Weights of the last round that judges support, also when they come before its end here.
-  const bool current = role == Role::kMember && JudgesSupport() && m.round_id == round.id;
+  // Weights of the last restart round, also when they come before its end here.
+  const bool current = role == Role::kMember && round.from_initial && m.round_id == round.id;
   if (m.round_id == 0 || (m.round_id != support.round_id && !current)) return;
   if (support.round_id != m.round_id) support = SupportCheck{};
   support.round_id = m.round_id;
@@ -192,20 +189,13 @@ void Agent::Impl::CheckSupport(double now) {
     ++kept;
     unsupported_loops.erase({key.from, key.to, 0});
   }
-  const std::string which = std::string(support.restart ? "restart round " : "round ") +
-                            std::to_string(support.round_id & 0xffffffffu);
-  // Every cluster round would log it; only a verdict against the frame is news there.
-  if (support.restart || kept < kMinKeptLoopsToJoin)
-    Log().info("robot {}: {} kept {} of its {} inter-robot loop closures{}", self.value(), which,
-               kept, support.weights.size(),
-               support.awaiting.empty() ? "" : " (weights missing from some owners)");
+  Log().info("robot {}: restart round {} kept {} of its {} inter-robot loop closures{}", self.value(),
+             support.round_id & 0xffffffffu, kept, support.weights.size(),
+             support.awaiting.empty() ? "" : " (weights missing from some owners)");
   if (kept >= kMinKeptLoopsToJoin || !in_global) return;
-  // A cluster's round that kept the only one it solved (the rest without public poses yet)
-  // has nothing against the frame.
-  if (!support.restart && kept == support.weights.size()) return;
   for (const auto& [key, w] : support.weights)
     if (w < kKeptLoopWeight) unsupported_loops.insert({key.from, key.to, 0});
-  std::string why = which + " kept " +
+  std::string why = "restart round " + std::to_string(support.round_id & 0xffffffffu) + " kept " +
                     std::to_string(kept) + " of its " + std::to_string(support.weights.size()) +
                     " inter-robot loop closures, fewer than " +
                     std::to_string(kMinKeptLoopsToJoin) + " confirm a frame";

@@ -81,6 +81,22 @@ Result<LocalProblem> LocalProblem::Build(RobotId self, const PoseGraph& graph,
     if (!v.ok()) return v.status();
   }
   const std::vector<EdgeKey> keys = EdgeKeys(graph);
+  // Measurement k between variables i and j (-1: the end held at `held_pose`).
+  auto add = [&](size_t k, int i, int j, const Pose3& held_pose, bool gated) {
+    const Measurement& m = graph.measurements[k];
+    Factor f;
+    f.measurement = k;
+    f.key = keys[k];
+    f.i = i;
+    f.j = j;
+    f.fixed_pose = held_pose;
+    f.Z = m.T_from_to;
+    f.information = m.information;
+    f.candidate = !m.known_inlier;
+    f.held_out = f.candidate && gated;
+    p.factors_.push_back(f);
+    p.current_.weights.push_back(m.weight);
+  };
   std::set<int> shared;
   for (size_t k = 0; k < graph.measurements.size(); ++k) {
     const Measurement& m = graph.measurements[k];
@@ -88,19 +104,9 @@ Result<LocalProblem> LocalProblem::Build(RobotId self, const PoseGraph& graph,
       const GlobalPoseId& other = m.from.robot == self ? m.to : m.from;
       auto held = fixed->find(other);
       if (!members.count(other.robot) && held != fixed->end() && m.weight >= kKeptLoopWeight) {
-        Factor f;
-        f.measurement = k;
-        f.key = keys[k];
         CHORUS_ASSIGN_OR_RETURN(const int own, var(m.from.robot == self ? m.from : m.to));
-        f.i = m.from.robot == self ? own : -1;
-        f.j = m.to.robot == self ? own : -1;
-        f.fixed_pose = held->second;
-        f.Z = m.T_from_to;
-        f.information = m.information;
-        f.candidate = !m.known_inlier;
-        f.held_out = false;
-        p.factors_.push_back(f);
-        p.current_.weights.push_back(m.weight);
+        add(k, m.from.robot == self ? own : -1, m.to.robot == self ? own : -1, held->second,
+            false);
         ++p.num_fixed_;
         continue;
       }
@@ -122,17 +128,9 @@ Result<LocalProblem> LocalProblem::Build(RobotId self, const PoseGraph& graph,
         continue;
       }
     }
-    Factor f;
-    f.measurement = k;
-    f.key = keys[k];
-    CHORUS_ASSIGN_OR_RETURN(f.i, var(m.from));
-    CHORUS_ASSIGN_OR_RETURN(f.j, var(m.to));
-    f.Z = m.T_from_to;
-    f.information = m.information;
-    f.candidate = !m.known_inlier;
-    f.held_out = f.candidate && !held_out.empty() && held_out[k];
-    p.factors_.push_back(f);
-    p.current_.weights.push_back(m.weight);
+    CHORUS_ASSIGN_OR_RETURN(const int i, var(m.from));
+    CHORUS_ASSIGN_OR_RETURN(const int j, var(m.to));
+    add(k, i, j, Pose3::Identity(), !held_out.empty() && held_out[k]);
   }
   if (prior) {
     CHORUS_ASSIGN_OR_RETURN(int v, var(prior->pose));
@@ -341,13 +339,6 @@ std::map<RobotId, std::vector<std::pair<EdgeKey, double>>> LocalProblem::OwnedIn
     const RobotId other = f.key.from.robot == self_ ? f.key.to.robot : f.key.from.robot;
     out[other].push_back({f.key, current_.weights[k]});
   }
-  return out;
-}
-
-std::vector<std::pair<EdgeKey, double>> LocalProblem::FixedLoopWeights() const {
-  std::vector<std::pair<EdgeKey, double>> out;
-  for (size_t k = 0; k < factors_.size(); ++k)
-    if (factors_[k].i < 0 || factors_[k].j < 0) out.push_back({factors_[k].key, current_.weights[k]});
   return out;
 }
 

@@ -73,8 +73,6 @@ class LocalProblem {
   void WriteBack(PoseGraph* graph) const;
   // Final weights of owned inter-robot measurements, for the other robot.
   std::map<RobotId, std::vector<std::pair<EdgeKey, double>>> OwnedInterRobotWeights() const;
-  // Final weights of the loop closures with a non-member's pose held fixed (not written back).
-  std::vector<std::pair<EdgeKey, double>> FixedLoopWeights() const;
   size_t num_owned() const { return factors_.size(); }
   // Owned loop closures left out for want of the other end's ghost.
   size_t skipped() const { return skipped_; }

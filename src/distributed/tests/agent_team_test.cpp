@@ -222,41 +222,34 @@ TEST(TeamFrames, AReAlignmentAfterARestartRoundKeepsTheSolvedEstimate) {
 // Robot 2, placed in the global frame by robot 1's evidence, is a member of a restart round
 // led by robot 0, driven here message by message to its end; then robot 1, the owner of robot
 // 2's loop closures, sends their final weights: `kept` of them 1, the others 0.
-// Robot 2, taken into the global frame by robot 1's evidence, in a round that robot 1's final
-// weights say kept `kept` of its loop closures with robot 1: a restart round of all three
-// (led by robot 0), or with `restart` false a round of robots 1 and 2 alone (led by robot 1).
-void RestartRoundKeeping(Agent& agent, size_t kept, bool restart = true) {
+void RestartRoundKeeping(Agent& agent, size_t kept) {
   ASSERT_TRUE(agent.SetGraph(RobotTwo(), false).ok());
   agent.Handle({RobotId(1), RobotId(2), FromRobotOne()}, 0.5);
   agent.Tick(20.0);
   ASSERT_TRUE(agent.in_global_frame());
   agent.SetReachable({RobotId(0), RobotId(1)}, 20.0);
   const uint64_t id = 7;
-  const RobotId leader(restart ? 0 : 1);
-  std::vector<RobotId> members{RobotId(1), RobotId(2)};
-  if (restart) members.insert(members.begin(), RobotId(0));
-  agent.Handle({leader, RobotId(2), RoundProposalMsg{leader, id, members}}, 20.1);
+  const std::vector<RobotId> members{RobotId(0), RobotId(1), RobotId(2)};
+  agent.Handle({RobotId(0), RobotId(2), RoundProposalMsg{RobotId(0), id, members}}, 20.1);
   RoundStartMsg start;
-  start.leader = leader;
+  start.leader = RobotId(0);
   start.round_id = id;
   start.members = members;
-  start.from_initial = restart;
-  agent.Handle({leader, RobotId(2), start}, 20.2);
-  ASSERT_TRUE(agent.in_round());
-  ASSERT_EQ(agent.in_restart_round(), restart);
-  for (RobotId r : members) {
-    if (r == RobotId(2)) continue;
+  start.from_initial = true;
+  agent.Handle({RobotId(0), RobotId(2), start}, 20.2);
+  ASSERT_TRUE(agent.in_restart_round());
+  for (uint32_t r : {0u, 1u}) {
     PublicPosesMsg ghosts;
-    ghosts.robot = r;
+    ghosts.robot = RobotId(r);
     ghosts.round_id = id;
     ghosts.in_global_frame = true;
-    agent.Handle({r, RobotId(2), ghosts}, 20.3);
+    agent.Handle({RobotId(r), RobotId(2), ghosts}, 20.3);
   }
   CommandMsg finish;
-  finish.leader = leader;
+  finish.leader = RobotId(0);
   finish.round_id = id;
   finish.finish = true;
-  agent.Handle({leader, RobotId(2), finish}, 20.4);
+  agent.Handle({RobotId(0), RobotId(2), finish}, 20.4);
   ASSERT_FALSE(agent.in_round());
   // The verdict waits for the owner's weights (up to peer_timeout_s).
   agent.Tick(20.45);
@@ -314,33 +307,6 @@ TEST(TeamFrames, ARobotARestartRoundKeptAllLoopClosuresOfStaysInTheGlobalFrame) 
   for (double t = 25.0; t < 60.0; t += 5.0) agent.Tick(t);
   EXPECT_TRUE(agent.in_global_frame());
   EXPECT_LT((agent.T_world_local().t - kWorldLocal[2].t).norm(), 0.05);
-}
-
-// With fixed_non_members a cluster's round judges a robot as a restart round does (it solves
-// the loop closures with robots outside it too); without the option it does not (it solves
-// only those with its members, which may not be a robot's evidence).
-TEST(TeamFrames, AClusterRoundJudgesARobotOnlyWithFixedNonMembers) {
-  BackendOptions o = Team();
-  Agent without(RobotId(2), o);
-  ASSERT_NO_FATAL_FAILURE(RestartRoundKeeping(without, 0, false));
-  for (double t = 25.0; t < 60.0; t += 5.0) without.Tick(t);
-  EXPECT_TRUE(without.in_global_frame());
-
-  o.fixed_non_members = true;
-  Agent none(RobotId(2), o);
-  ASSERT_NO_FATAL_FAILURE(RestartRoundKeeping(none, 0, false));
-  EXPECT_FALSE(none.in_global_frame());
-  for (double t = 25.0; t < 60.0; t += 5.0) none.Tick(t);
-  EXPECT_FALSE(none.in_global_frame());
-
-  Agent one(RobotId(2), o);
-  ASSERT_NO_FATAL_FAILURE(RestartRoundKeeping(one, 1, false));
-  EXPECT_FALSE(one.in_global_frame());
-
-  Agent two(RobotId(2), o);
-  ASSERT_NO_FATAL_FAILURE(RestartRoundKeeping(two, 2, false));
-  for (double t = 25.0; t < 60.0; t += 5.0) two.Tick(t);
-  EXPECT_TRUE(two.in_global_frame());
 }
 
 // A robot a restart round kept a single loop closure of leaves the global frame: one loop

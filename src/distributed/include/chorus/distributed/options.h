@@ -126,8 +126,9 @@ struct BackendOptions {
   // estimate (block-coordinate descent), so that a cluster keeps to the team's frame instead of
   // optimizing as if the others were not there. They are GNC candidates of the member that
   // holds them, whichever robot owns them; their weights stay in the round (the owner decides
-  // them in rounds with both robots), and one the owner rejected stays out. Off: they wait for
-  // a round with both robots.
+  // them in rounds with both robots), and one the owner rejected stays out. With 2 or more of
+  // them a cluster without robot 0 takes its gauge from the held poses (the prior on its first
+  // pose only regularizes). Off: they wait for a round with both robots.
   bool fixed_non_members = false;
   // Restart rounds: a leader whose round includes robot 0 and every robot it knows to be in the
   // global frame starts it from the stage 1 estimate (each member's frame applied to its
