@@ -3,6 +3,8 @@
 // poses that arrive before the round's start are kept.
 #include <gtest/gtest.h>
 
+#include <memory>
+
 #include "chorus/distributed/agent.h"
 #include "chorus/distributed/driver.h"
 #include "chorus/distributed/team.h"
@@ -114,6 +116,17 @@ void MakeAgents(const PoseGraph& team, const BackendOptions& o, std::vector<Agen
   }
 }
 
+// The agents of `team` (team alignment, restart rounds every 5 s) on an in-memory driver.
+void RestartTeam(const PoseGraph& team, std::vector<Agent>* agents,
+                 std::unique_ptr<InMemoryDriver>* driver) {
+  BackendOptions o = Team();
+  o.restart_period_s = 5.0;
+  ASSERT_NO_FATAL_FAILURE(MakeAgents(team, o, agents));
+  std::vector<Agent*> ptrs;
+  for (Agent& a : *agents) ptrs.push_back(&a);
+  *driver = std::make_unique<InMemoryDriver>(ptrs);
+}
+
 TEST(TeamFrames, EvidenceAboutRobotsItNeverMetAlignsARobot) {
   Agent agent(RobotId(2), Team());
   ASSERT_TRUE(agent.SetGraph(RobotTwo(), false).ok());
@@ -179,15 +192,11 @@ TEST(TeamFrames, AReAlignmentAfterARestartRoundKeepsTheSolvedEstimate) {
   PoseGraph team = CorridorOdometry(1.0);
   for (const auto& loops : {Loops(0, 1), Loops(1, 2)})
     for (const Measurement& m : loops) team.measurements.push_back(m);
-  BackendOptions o = Team();
-  o.restart_period_s = 5.0;
   std::vector<Agent> agents;
-  ASSERT_NO_FATAL_FAILURE(MakeAgents(team, o, &agents));
-  std::vector<Agent*> ptrs;
-  for (Agent& a : agents) ptrs.push_back(&a);
-  InMemoryDriver driver(ptrs);
-  driver.Run(20.0);  // past a restart period: the team's rounds are restart rounds
-  driver.RunUntilQuiet(120.0);
+  std::unique_ptr<InMemoryDriver> driver;
+  ASSERT_NO_FATAL_FAILURE(RestartTeam(team, &agents, &driver));
+  driver->Run(20.0);  // past a restart period: the team's rounds are restart rounds
+  driver->RunUntilQuiet(120.0);
   Agent& two = agents[2];
   ASSERT_TRUE(two.in_global_frame());
   ASSERT_FALSE(agents[0].led_rounds().empty());
@@ -209,10 +218,10 @@ TEST(TeamFrames, AReAlignmentAfterARestartRoundKeepsTheSolvedEstimate) {
       m.information = Information();
       more.loops.push_back(m);
     }
-  const double now = driver.now();
+  const double now = driver->now();
   two.Handle({RobotId(1), RobotId(2), more}, now);
   EXPECT_EQ(two.dropped_messages(), 0u) << two.last_drop_reason();
-  two.Tick(now + o.frame_init.team_period_s + 1.0);
+  two.Tick(now + Team().frame_init.team_period_s + 1.0);
   EXPECT_LT((two.T_world_local().t - shifted.t).norm(), 0.5);  // the stage 1 frame moved...
   EXPECT_GT((two.T_world_local().t - before.t).norm(), 5.0);
   for (const auto& [id, node] : two.graph().poses)  // ...the estimate did not
@@ -331,15 +340,11 @@ TEST(TeamFrames, ARobotARestartRoundKeptOneLoopClosureOfLeavesTheGlobalFrame) {
     m.information = Information();
     team.measurements.push_back(m);
   }
-  BackendOptions o = Team();
-  o.restart_period_s = 5.0;
   std::vector<Agent> agents;
-  ASSERT_NO_FATAL_FAILURE(MakeAgents(team, o, &agents));
-  std::vector<Agent*> ptrs;
-  for (Agent& a : agents) ptrs.push_back(&a);
-  InMemoryDriver driver(ptrs);
+  std::unique_ptr<InMemoryDriver> driver;
+  ASSERT_NO_FATAL_FAILURE(RestartTeam(team, &agents, &driver));
   bool two_was_global = false;
-  driver.Run(60.0, [&](double) {
+  driver->Run(60.0, [&](double) {
     two_was_global = two_was_global || agents[2].in_global_frame();
     return false;
   });
