@@ -58,8 +58,9 @@ TEST(ReducedSolver, LeavesTheSignalHandlersAlone) {
   }
 }
 
-// A round whose poses are all eliminated or held (a robot's first and only pose) leaves no
-// variable: the solve is empty (CHOLMOD crashed on the empty matrix).
+// A problem with no variable has an empty solution. A round reached the solve with none (robot
+// 0 at the start of a paper-size tunnels run, once rounds with nothing for GNC to judge solved)
+// and CHOLMOD crashed the robot on the empty matrix.
 TEST(ReducedSolver, AnEmptyProblemHasAnEmptySolution) {
   ReducedSolver solver;
   std::vector<Vector6d> dx(3, Vector6d::Ones());
