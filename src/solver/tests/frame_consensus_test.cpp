@@ -1,6 +1,7 @@
 // The frame consensus and the drift gate shared by both back-ends.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <random>
 
 #include "chorus/geometry/random.h"
@@ -124,6 +125,72 @@ TEST(FrameConsensus, DriftGateSeparatesConsistentFromWrongLoopClosures) {
   // Nothing can be said with a non-positive-definite information.
   m.information = -Matrix6d::Identity();
   EXPECT_LT(DriftGateSquaredResidual(m, a, b, oa, ob, drift), 0.0);
+}
+
+// The agreement test against its definition (k's frame and j's frame applied to j's own pose,
+// within 3 sigma of the drift over the path between the two poses plus the distance between the
+// places), over random pairs that agree and disagree by small and large margins.
+TEST(FrameConsensus, CandidatesAgreeIsItsDefinition) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const FrameDriftModel drift;
+  const Pose3 frame = Pose3::FromXYYaw(3.0, 1.0, 0.3);
+  std::vector<ConsensusCandidate> c;
+  for (int k = 0; k < 300; ++k) {
+    const double scale = k % 3 == 0 ? 0.02 : k % 3 == 1 ? 0.3 : 3.0;  // agree, borderline, not
+    const Pose3 local(RandomRotation(rng), Eigen::Vector3d(200 * u(rng), 20 * u(rng), 0));
+    c.push_back({PerturbPose(frame, rng, 2.0 * scale, 0.05 * scale), local, 300 * u(rng), k});
+  }
+  size_t agree = 0, disagree = 0;
+  for (const ConsensusCandidate& k : c)
+    for (const ConsensusCandidate& j : c) {
+      const Pose3 a = k.T_world_local * j.T_local_mine, b = j.T_world_local * j.T_local_mine;
+      const double place = (b.t - (k.T_world_local * k.T_local_mine).t).norm();
+      const double ds = std::abs(j.path_length_m - k.path_length_m) + place;
+      const bool expected =
+          (a.t - b.t).norm() <= 3.0 * drift.SigmaTranslation(ds, ds) &&
+          Eigen::AngleAxisd(a.q.inverse() * b.q).angle() <= 3.0 * drift.SigmaRotation(ds);
+      ASSERT_EQ(CandidatesAgree(k, j, drift), expected) << k.pose_index << ", " << j.pose_index;
+      ++(expected ? agree : disagree);
+    }
+  EXPECT_GT(agree, 5000u);
+  EXPECT_GT(disagree, 5000u);
+}
+
+// More candidates than kMaxFrameSeeds: 600 true ones along 200 m and 400 outliers scattered over
+// 4 km. The seeds still find the true hypothesis, and the result does not depend on the order
+// the candidates came in (every robot holding the same evidence gets the same frame).
+TEST(FrameConsensus, ManyCandidatesSeedFromASubsetInAFixedOrder) {
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  const Pose3 truth = Pose3::FromXYYaw(5.0, -3.0, 0.4);
+  std::vector<ConsensusCandidate> c;
+  for (int k = 0; k < 1000; ++k) {  // 0.2 m apart: 200 m of path
+    const Pose3 local = Pose3::FromXYYaw(0.2 * k, 0.0, 0.0);
+    const Pose3 T = k % 5 < 3 ? PerturbPose(truth, rng, 0.05, 0.005)
+                              : Pose3::FromXYYaw(2000 * u(rng), 2000 * u(rng), M_PI * u(rng));
+    c.push_back({T, local, 0.2 * k, k, Info(0.1, 0.01)});
+  }
+  ASSERT_GT(c.size(), kMaxFrameSeeds);
+  FrameHypothesisRules rules;
+  auto fc = EvaluateFrameHypotheses(c, FrameDriftModel{}, rules);
+  ASSERT_TRUE(fc.ok()) << fc.status().ToString();
+  EXPECT_EQ(fc->acceptance, FrameAcceptance::kIndependent);
+  // Every true candidate is a member (outliers far away agree with some too: the drift
+  // allowed grows with the distance between the two places).
+  size_t true_members = 0;
+  for (size_t k : fc->best.members) true_members += k % 5 < 3;
+  EXPECT_EQ(true_members, 600u);
+  size_t seeds = 0;
+  for (const FrameHypothesis& h : fc->seeded) seeds += !h.members.empty();
+  EXPECT_EQ(seeds, kMaxFrameSeeds);
+  std::vector<ConsensusCandidate> shuffled = c;
+  std::shuffle(shuffled.begin(), shuffled.end(), rng);
+  auto again = EvaluateFrameHypotheses(shuffled, FrameDriftModel{}, rules);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ(again->best.members.size(), fc->best.members.size());
+  EXPECT_EQ(again->best.independent, fc->best.independent);
+  EXPECT_LT((again->T_world_local.t - fc->T_world_local.t).norm(), 1e-6);
 }
 
 }  // namespace

@@ -93,9 +93,16 @@ FrameAcceptance AcceptFrame(size_t inliers, size_t independent, size_t competito
                             const FrameHypothesisRules& rules, bool single_revisit,
                             size_t competitor_independent = 0);
 
+// At most this many candidates seed a hypothesis (each seed is tested against every candidate).
+// A whole tunnels mission gives a robot up to ~2700 candidates, and seeding every one of them
+// made a team alignment of 8 robots take seconds; a frame with fewer than a few hundredths of
+// the candidates as members has only few independent ones.
+constexpr size_t kMaxFrameSeeds = 256;
+
 // FrameAlignment::kConsensus over the candidates of one robot.
 struct FrameConsensus {
-  // The hypothesis each candidate seeds (the candidates that agree with it), per candidate.
+  // The hypothesis each seed (every candidate, or kMaxFrameSeeds of them) seeds: the candidates
+  // that agree with it; per candidate, empty for those that seed none.
   std::vector<FrameHypothesis> seeded;
   FrameHypothesis best;  // the seeded one that beats the others (the first among equals)
   Pose3 T_world_local;   // least-squares average of the best's members (their information)
@@ -105,7 +112,8 @@ struct FrameConsensus {
   FrameAcceptance acceptance = FrameAcceptance::kRejected;
 };
 
-// Every candidate seeds a hypothesis; the best is averaged (AveragePoses with `averaging` and no
+// Every candidate seeds a hypothesis (at most kMaxFrameSeeds of them, spread over the candidates
+// in the order of their own poses); the best is averaged (AveragePoses with `averaging` and no
 // robust kernel), its competitor found and the rules applied. Errors: no candidates, or the
 // averaging failed (non-finite pose or information that is not positive definite).
 Result<FrameConsensus> EvaluateFrameHypotheses(const std::vector<ConsensusCandidate>& candidates,
