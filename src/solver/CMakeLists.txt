@@ -10,6 +10,6 @@ chorus_add_library(solver
 chorus_add_test(test_solver
   SOURCES tests/jacobian_test.cpp tests/solver_test.cpp tests/gnc_test.cpp
           tests/averaging_test.cpp tests/frame_consensus_test.cpp tests/data_test.cpp
-          tests/cli_test.cpp tests/joined_robots_test.cpp
+          tests/cli_test.cpp tests/joined_robots_test.cpp tests/team_frames_test.cpp
   DEPS chorus::solver chorus::graph nlohmann_json::nlohmann_json)
 target_include_directories(test_solver PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -9,10 +9,10 @@
 // candidate transform, and the hypotheses of frame_consensus.h (EvaluateFrameHypotheses: the
 // same code, rules and defaults as stage 1, so the same robots are accepted and left out; or,
 // with FrameAlignment::kAveraging, GNC-TLS pose averaging as in the paper) pick the ones that
-// agree. Robots are added in waves (AlignmentOrder); the first robot is the one holding a fixed
-// pose (else the smallest robot id). Stage 1 re-checks a frame accepted on a single revisit as
-// evidence arrives; the waves here judge a robot against the robots aligned before it only, so
-// after them each single-revisit frame (and each frame derived from one that moved) is
+// agree. Robots are added one at a time, the best supported first, or in waves
+// (AlignmentOrder); the first robot is the one holding a fixed pose (else the smallest robot
+// id). Stage 1 re-checks a frame accepted on a single revisit as evidence arrives; the order
+// here judges a robot against the robots aligned before it only, so after it each single-revisit frame (and each frame derived from one that moved) is
 // estimated again against every aligned robot except those aligned through it, and replaced
 // when that estimate is accepted on independent evidence. No re-check of frames accepted on
 // independent evidence (stage 1's realign_margin): the final graph is all the evidence. Loop

@@ -116,11 +116,15 @@ struct GncOptions {
 // s the sum of both robots' odometry path lengths from their first poses to the two poses,
 // t_local the robot's pose in its own frame. The defaults are those of the distributed
 // back-end's frame initialization (a VIO drifts 1-2% of the distance travelled).
-// In which order InitMethod::kRobust aligns the robots.
+// In which order InitMethod::kRobust aligns the robots. Both back-ends align through
+// AlignTeamFrames with the same options (the distributed stage 1 on each robot's gossiped
+// evidence), so both start from the same estimate either way.
 enum class AlignmentOrder {
   // In waves: every robot not yet aligned against the robots aligned in earlier waves, all
-  // those with enough support at once. This is what the distributed back-end's stage 1 does
-  // when the whole team is connected, so both start from the same estimate.
+  // those with enough support at once. A robot that meets the reference only on look-alike
+  // places takes that frame in the first wave, even when its loop closures with a robot of the
+  // same wave say otherwise (simulated tunnels seed 3, whole graph: a robot 104 m RMS off on
+  // 14 of its 437 candidates; one at a time, 200 of them put it 16 m off).
   kWaves,
   // One robot at a time, the one with the most support against every robot aligned so far.
   kGreedy,
@@ -128,7 +132,7 @@ enum class AlignmentOrder {
 
 struct RobustInitOptions {
   FrameAlignment alignment = FrameAlignment::kConsensus;
-  AlignmentOrder order = AlignmentOrder::kWaves;
+  AlignmentOrder order = AlignmentOrder::kGreedy;
   // The acceptance rules of distributed::FrameInitOptions (stage 1 of the distributed
   // back-end), with its defaults; distributed::CentralizedEquivalent copies them. Both apply
   // them through one implementation (frame_consensus.h: EvaluateFrameHypotheses). A robot is

@@ -4,8 +4,8 @@
 // reference robot's) is unknown. Every inter-robot loop closure between a robot and a robot
 // already in the global frame gives one candidate transform, and the hypotheses of
 // frame_consensus.h (EvaluateFrameHypotheses; or GNC-TLS pose averaging with
-// FrameAlignment::kAveraging, as in the paper) pick the ones that agree. Robots are added in
-// waves (AlignmentOrder); then each frame accepted on a single revisit (and each frame derived
+// FrameAlignment::kAveraging, as in the paper) pick the ones that agree. Robots are added one at
+// a time, the best supported first, or in waves (AlignmentOrder); then each frame accepted on a single revisit (and each frame derived
 // from one that moved) is estimated again against every aligned robot except those aligned
 // through it, and replaced when that estimate is accepted on independent evidence.
 //
