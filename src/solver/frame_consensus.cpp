@@ -28,38 +28,42 @@ size_t IndependentCount(const std::vector<size_t>& set, const std::vector<Consen
 
 namespace {
 
-// CandidatesAgree with both candidates' own poses in the world precomputed (what every pair of
-// one evaluation would otherwise compute again): the translation test first, and the rotation
-// test as a quaternion dot product. The angle between k's and j's frames applied to j's own
-// pose is the angle between the two frames' rotations.
-bool Agree(const ConsensusCandidate& k, const Eigen::Vector3d& k_world,
-           const ConsensusCandidate& j, const Eigen::Vector3d& j_world,
-           const FrameDriftModel& drift) {
-  const double place = (j_world - k_world).norm();
-  const double ds = std::abs(j.path_length_m - k.path_length_m) + place;
-  const Eigen::Vector3d a = k.T_world_local.q * j.T_local_mine.t + k.T_world_local.t;
-  if ((a - j_world).norm() > 3.0 * drift.SigmaTranslation(ds, ds)) return false;
-  const double half = 1.5 * drift.SigmaRotation(ds);  // half the 3-sigma angle
-  if (half >= 0.5 * M_PI) return true;
-  return std::abs(k.T_world_local.q.normalized().dot(j.T_world_local.q.normalized())) >=
-         std::cos(half);
+// What every pair of one evaluation would otherwise compute again: where a candidate's frame
+// puts its own pose, and its frame's rotation as a unit quaternion.
+struct Own {
+  Eigen::Vector3d world;
+  Eigen::Quaterniond q;
+};
+
+Own OwnOf(const ConsensusCandidate& c) {
+  return {(c.T_world_local * c.T_local_mine).t, c.T_world_local.q.normalized()};
 }
 
-Eigen::Vector3d OwnPoseInWorld(const ConsensusCandidate& c) {
-  return (c.T_world_local * c.T_local_mine).t;
+// CandidatesAgree on precomputed Own: the translation test first, and the rotation test as a
+// quaternion dot product. The angle between k's and j's frames applied to j's own pose is the
+// angle between the two frames' rotations.
+bool Agree(const ConsensusCandidate& k, const Own& k_own, const ConsensusCandidate& j,
+           const Own& j_own, const FrameDriftModel& drift) {
+  const double place = (j_own.world - k_own.world).norm();
+  const double ds = std::abs(j.path_length_m - k.path_length_m) + place;
+  const Eigen::Vector3d a = k.T_world_local.q * j.T_local_mine.t + k.T_world_local.t;
+  if ((a - j_own.world).norm() > 3.0 * drift.SigmaTranslation(ds, ds)) return false;
+  const double half = 1.5 * drift.SigmaRotation(ds);  // half the 3-sigma angle
+  if (half >= 0.5 * M_PI) return true;
+  return std::abs(k_own.q.dot(j_own.q)) >= std::cos(half);
 }
 
 // The candidates that seed a hypothesis: all of them up to kMaxFrameSeeds, else kMaxFrameSeeds
 // spread evenly over the candidates sorted by their own pose (an order that does not depend on
 // the order they came in, so that every robot holding the same evidence picks the same seeds).
-std::vector<size_t> Seeds(const std::vector<ConsensusCandidate>& c,
-                          const std::vector<Eigen::Vector3d>& world) {
+std::vector<size_t> Seeds(const std::vector<ConsensusCandidate>& c, const std::vector<Own>& own) {
   std::vector<size_t> all(c.size());
   for (size_t k = 0; k < c.size(); ++k) all[k] = k;
   if (c.size() <= kMaxFrameSeeds) return all;
   auto key = [&](size_t k) {
-    return std::make_tuple(c[k].pose_index, c[k].path_length_m, world[k].x(), world[k].y(),
-                           world[k].z(), c[k].T_world_local.t.x(), c[k].T_world_local.t.y(),
+    const Eigen::Vector3d& w = own[k].world;
+    return std::make_tuple(c[k].pose_index, c[k].path_length_m, w.x(), w.y(), w.z(),
+                           c[k].T_world_local.t.x(), c[k].T_world_local.t.y(),
                            c[k].T_world_local.t.z());
   };
   std::sort(all.begin(), all.end(), [&](size_t a, size_t b) { return key(a) < key(b); });
@@ -73,7 +77,7 @@ std::vector<size_t> Seeds(const std::vector<ConsensusCandidate>& c,
 
 bool CandidatesAgree(const ConsensusCandidate& k, const ConsensusCandidate& j,
                      const FrameDriftModel& drift) {
-  return Agree(k, OwnPoseInWorld(k), j, OwnPoseInWorld(j), drift);
+  return Agree(k, OwnOf(k), j, OwnOf(j), drift);
 }
 
 const char* ToString(FrameAcceptance a) {
@@ -110,14 +114,14 @@ Result<FrameConsensus> EvaluateFrameHypotheses(const std::vector<ConsensusCandid
   if (c.empty()) return InvalidArgument("frame hypotheses: no candidates");
   FrameConsensus out;
   out.seeded.resize(c.size());
-  std::vector<Eigen::Vector3d> world(c.size());
-  for (size_t k = 0; k < c.size(); ++k) world[k] = OwnPoseInWorld(c[k]);
-  const std::vector<size_t> seeds = Seeds(c, world);
+  std::vector<Own> own(c.size());
+  for (size_t k = 0; k < c.size(); ++k) own[k] = OwnOf(c[k]);
+  const std::vector<size_t> seeds = Seeds(c, own);
   size_t best = seeds.front();
   for (size_t k : seeds) {
     FrameHypothesis& h = out.seeded[k];
     for (size_t j = 0; j < c.size(); ++j)
-      if (j == k || Agree(c[k], world[k], c[j], world[j], drift)) h.members.push_back(j);
+      if (j == k || Agree(c[k], own[k], c[j], own[j], drift)) h.members.push_back(j);
     h.independent = IndependentCount(h.members, c, rules);
     if (h.Beats(out.seeded[best])) best = k;
   }

@@ -163,7 +163,7 @@ Result<TeamFrames> AlignTeamFrames(const TeamFrameInput& in, const RobustInitOpt
                           e.support_robots});
     pending.erase(r);
   };
-  // The waves judge a robot against the robots aligned before it only. This one-shot re-check
+  // Either order judges a robot against the robots aligned before it only. This one-shot re-check
   // (the counterpart of stage 1's re-check as evidence arrives): each robot accepted on a single
   // revisit, and each robot whose frame was derived from one that moved, is estimated again
   // against every aligned robot except those aligned through it, and takes that frame when it
@@ -239,9 +239,8 @@ Result<TeamFrames> AlignTeamFrames(const TeamFrameInput& in, const RobustInitOpt
     return Status::Ok();
   };
   while (!pending.empty()) {
-    // kWaves: every pending robot against the robots aligned in earlier waves (what the
-    // distributed back-end's stage 1 does when the whole team is connected); kGreedy: only the
-    // best supported robot, against every robot aligned so far.
+    // kGreedy (the default): only the best supported robot, against every robot aligned so
+    // far; kWaves: every pending robot against the robots aligned in earlier waves.
     const std::map<RobotId, Pose3> frames = T_world_local;
     std::vector<std::pair<RobotId, Estimate>> ok;
     for (RobotId r : pending) {
