@@ -212,7 +212,8 @@ Result<SolveResult> SolvePoseGraph(const PoseGraph& input, const SolverOptions& 
   solver_internal::RobustInitReport robust_report;
   const bool robust_init = options.init == InitMethod::kRobust && graph.Robots().size() > 1;
   Status init_status =
-      robust_init ? solver_internal::RobustInitialize(&graph, options.robust_init, &robust_report)
+      robust_init ? solver_internal::RobustInitialize(&graph, options.robust_init, &robust_report,
+                                                      &options)
                   : InitializePoses(&graph, options.init, options.robust_init);
   if (!init_status.ok())
     return Status(init_status.code(), "initialization (" + std::string(ToString(options.init)) +

@@ -13,6 +13,7 @@
 #include "chorus/solver/frame_consensus.h"
 #include "chorus/solver/pose_averaging.h"
 #include "chorus/solver/team_frames.h"
+#include "chorus/solver/team_solve.h"
 
 namespace chorus::solver_internal {
 namespace {
@@ -54,7 +55,7 @@ std::string RobustInitReport::Describe() const {
 }
 
 Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
-                        RobustInitReport* report) {
+                        RobustInitReport* report, const SolverOptions* solver) {
   std::string why;
   if (!options.IsValid(&why)) return InvalidArgument("RobustInitOptions: " + why);
   CHORUS_RETURN_IF_ERROR(graph->Validate());
@@ -81,6 +82,16 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
   for (const Measurement& m : in.loops)
     for (const GlobalPoseId& id : {m.from, m.to}) in.local[id] = local.at(id);
   CHORUS_ASSIGN_OR_RETURN(TeamFrames frames, AlignTeamFrames(in, options));
+  if (options.solve_frames) {
+    SolverOptions so = solver ? *solver : SolverOptions{};
+    so.robust_init = options;
+    CHORUS_ASSIGN_OR_RETURN(TeamSolve solved, SolveTeamFrames(in, frames, so));
+    Log().debug("robust init: frames solved for {} robots ({} anchors; of {} loop closures, "
+                "{} within the drift gate, {} kept): {}",
+                solved.solved.size(), solved.num_anchors, solved.num_loops,
+                solved.num_within_gate, solved.num_kept_loops, solved.summary.BriefReport());
+    frames = std::move(solved.frames);
+  }
   RobustInitReport rep;
   rep.robots = frames.robots;
   rep.num_rejected_candidates = frames.num_rejected_candidates;

@@ -47,7 +47,9 @@ struct RobustInitReport {
 };
 
 // Replaces the poses of `graph` (which must pass Validate()) by the robust initialization.
+// With options.solve_frames the frames are refined by SolveTeamFrames with `solver`'s GNC and
+// LM options (null: their defaults).
 Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
-                        RobustInitReport* report = nullptr);
+                        RobustInitReport* report = nullptr, const SolverOptions* solver = nullptr);
 
 }  // namespace chorus::solver_internal

@@ -24,6 +24,7 @@ struct Args {
   double function_tolerance = 1e-6;
   double max_time_s = 600.0;
   bool init_only = false;
+  bool solve_frames = false;
 };
 
 nlohmann::json SummaryJson(const Args& a, const SolveResult& r) {
@@ -129,6 +130,9 @@ std::function<int()> Setup(CLI::App& sub) {
                  "LM stops below this relative cost decrease")
       ->capture_default_str();
   sub.add_option("--max-time", a->max_time_s, "wall-clock limit in seconds")->capture_default_str();
+  sub.add_flag("--solve-frames", a->solve_frames,
+               "robust init: refine the robots' frames by a robust solve of the loop closures "
+               "and the odometry between their endpoints (the distributed stage 1's team_solve)");
   sub.add_flag("--init-only", a->init_only,
                "write the initial guess (--init) to -o / --tum-dir and stop (no solve, no JSON)");
   return [a]() -> int {
@@ -143,6 +147,7 @@ std::function<int()> Setup(CLI::App& sub) {
     o.lm.max_iterations = a->max_iterations;
     o.lm.function_tolerance = a->function_tolerance;
     o.max_time_s = a->max_time_s;
+    o.robust_init.solve_frames = a->solve_frames;
     std::string why;
     if (!o.IsValid(&why)) return Fail("optimize", why);
     if (a->output.empty() && a->json.empty() && a->tum_dir.empty())

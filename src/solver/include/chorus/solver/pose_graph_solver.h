@@ -164,6 +164,12 @@ struct RobustInitOptions {
   // the frame averaging rejected, show that the graph has outliers, so the all-inlier
   // least-squares attempt (GncOptions::max_least_squares_iterations) is skipped.
   double gate_probability = 0.999;
+  // After the alignment, refine the frames by a robust solve of the evidence they came from:
+  // the loop-closure endpoints chained by each robot's odometry, and the loop closures
+  // (team_solve.h: SolveTeamFrames, with the solver's GNC and LM options; InitializePoses uses
+  // their defaults). The distributed back-end's stage 1 does the same with
+  // distributed::FrameInitOptions::team_solve.
+  bool solve_frames = false;
 
   bool IsValid(std::string* why) const;
 };
