@@ -216,6 +216,8 @@ void Agent::Tick(double now_s) {
                                std::max(s.options.status_period_s, 20.0 * s.last_team_compute_s))
                     : s.options.status_period_s;
     if (s.support.ended && s.role == Role::kIdle) s.CheckSupport(now_s);
+    // Evidence a team alignment took without a solve (team_solve) is solved once it may be.
+    if (s.solve_skipped && now_s - s.last_solve_s >= s.SolvePeriod()) s.team_changed = true;
     if (s.team_changed && s.role == Role::kIdle && s.self != RobotId(0) && !s.placed &&
         now_s - s.last_team_s >= period)
       s.AlignTeam(now_s);

@@ -12,6 +12,7 @@
 
 #include "chorus/distributed/agent.h"
 #include "chorus/solver/joined_robots.h"
+#include "chorus/solver/team_frames.h"
 #include "local_problem.h"
 #include "round_solver.h"
 
@@ -107,6 +108,14 @@ struct Agent::Impl {
   bool team_changed = false;
   double last_team_s = kNever;
   double last_team_compute_s = 0.0;  // wall time the last team alignment took
+  // FrameInitOptions::team_solve: when the last solve ran and how long it took, the aligned
+  // frame it started from, and the correction it made to it in this robot's odometry frame
+  // (T_solved = T_aligned * solve_correction), which alignments between solves carry over.
+  double last_solve_s = kNever;
+  double last_solve_compute_s = 0.0;
+  bool have_solve_correction = false;
+  Pose3 solve_aligned, solve_correction;
+  bool solve_skipped = false;  // the last alignment used the correction: evidence is unsolved
   bool placed = false;
   // Whether a restart round (a solve of the whole frame from stage 1) wrote its solution back
   // since this robot last took a frame: a re-alignment then only moves the stage 1 estimate the
@@ -202,6 +211,12 @@ struct Agent::Impl {
   // Takes frame T_world_local (and the estimate it implies), as a first alignment or a
   // re-alignment; `how` is logged.
   void TakeFrame(const Pose3& T, const std::string& how);
+  // FrameInitOptions::team_solve after a team alignment: replaces this robot's frame in
+  // `frames` by the solve's (or the last solve's correction applied to it); what it did, for
+  // the log.
+  std::string SolveTeam(const TeamFrameInput& in, TeamFrames* frames, const SolverOptions& cent,
+                        double now);
+  double SolvePeriod() const;
   // At the end of a completed restart round: what SupportCheck needs (`owned`: this robot's
   // final weights of the inter-robot loop closures it owns, per other robot).
   void ArmSupportCheck(const std::map<RobotId, std::vector<std::pair<EdgeKey, double>>>& owned,

@@ -7,6 +7,7 @@
 #include "chorus/common/log.h"
 #include "chorus/common/timer.h"
 #include "chorus/solver/team_frames.h"
+#include "chorus/solver/team_solve.h"
 
 namespace chorus::distributed {
 namespace {
@@ -105,15 +106,17 @@ void Agent::Impl::AlignTeam(double now) {
   }
   in.robots.assign(robots.begin(), robots.end());
   Timer timer;
-  auto frames = AlignTeamFrames(in, CentralizedEquivalent(options).robust_init);
+  const SolverOptions cent = CentralizedEquivalent(options);
+  auto frames = AlignTeamFrames(in, cent.robust_init);
   if (!frames.ok()) {
     Log().warn("robot {}: team alignment failed: {}", self.value(), frames.status().ToString());
     return;
   }
+  last_team_compute_s = timer.ElapsedSeconds();
+  const std::string solve_note = SolveTeam(in, &*frames, cent, now);
   auto mine = std::find_if(frames->robots.begin(), frames->robots.end(),
                            [&](const TeamFrameRobot& r) { return r.robot == self; });
   auto T = frames->T_world_local.find(self);
-  last_team_compute_s = timer.ElapsedSeconds();
   Log().debug("robot {}: team alignment of {} loop closures in {:.3f} s: {}", self.value(),
               in.loops.size(), last_team_compute_s, frames->Describe());
   if (T == frames->T_world_local.end()) {
@@ -123,7 +126,8 @@ void Agent::Impl::AlignTeam(double now) {
   const std::string how = std::to_string(mine->inliers) + "/" + std::to_string(mine->candidates) +
                           " candidates, " + std::to_string(mine->independent) + " independent, " +
                           ToString(mine->acceptance) + ", " + std::to_string(in.loops.size()) +
-                          " loop closures of " + std::to_string(robots.size()) + " robots";
+                          " loop closures of " + std::to_string(robots.size()) + " robots" +
+                          solve_note;
   if (!in_global) return TakeFrame(T->second, "in the global frame (" + how + ")");
   double moved = 0.0;
   for (const auto& [id, P] : local_poses)
@@ -146,6 +150,56 @@ void Agent::Impl::AlignTeam(double now) {
   }
   if (!far) return;
   TakeFrame(T->second, "re-aligned in the global frame (" + what + ")");
+}
+
+double Agent::Impl::SolvePeriod() const {
+  // As often as it costs at most 5 % of the robot's time, every team_period_s at the most.
+  return std::max(options.frame_init.team_period_s, 20.0 * last_solve_compute_s);
+}
+
+std::string Agent::Impl::SolveTeam(const TeamFrameInput& in, TeamFrames* frames,
+                                   const SolverOptions& cent, double now) {
+  auto T = frames->T_world_local.find(self);
+  if (!cent.robust_init.solve_frames || T == frames->T_world_local.end()) {
+    have_solve_correction = false;
+    return "";
+  }
+  // An alignment that moved the frame far from the one the last solve started from (another
+  // hypothesis) makes its correction meaningless: solve again at once.
+  double moved = 0.0;
+  if (have_solve_correction)
+    for (const auto& [id, P] : local_poses)
+      moved = std::max(moved, ((T->second * P).t - (solve_aligned * P).t).norm());
+  std::string note;
+  solve_skipped = false;
+  if (now - last_solve_s >= SolvePeriod() || moved > options.frame_init.team_realign_m) {
+    Timer timer;
+    auto solved = SolveTeamFrames(in, *frames, cent);
+    last_solve_compute_s = timer.ElapsedSeconds();
+    last_solve_s = now;
+    if (!solved.ok()) {
+      Log().warn("robot {}: team solve failed (the aligned frame stays): {}", self.value(),
+                 solved.status().ToString());
+      have_solve_correction = false;
+      return "";
+    }
+    auto mine = solved->frames.T_world_local.find(self);
+    have_solve_correction = solved->solved.count(self) != 0;
+    if (have_solve_correction) {
+      solve_aligned = T->second;
+      solve_correction = T->second.Inverse() * mine->second;
+    }
+    note = std::string(have_solve_correction ? "; solved" : "; not joined by the solve") +
+           " (" + std::to_string(solved->num_anchors) + " anchors, " +
+           std::to_string(solved->num_kept_loops) + " of " +
+           std::to_string(solved->num_within_gate) + " loop closures kept, " +
+           std::to_string(last_solve_compute_s) + " s)";
+  } else {
+    solve_skipped = true;  // Tick aligns again once the period is over
+    note = "; the solve of " + std::to_string(now - last_solve_s) + " s ago corrects it";
+  }
+  if (have_solve_correction) T->second = T->second * solve_correction;
+  return note;
 }
 
 void Agent::Impl::ArmSupportCheck(

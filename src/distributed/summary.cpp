@@ -105,6 +105,7 @@ SolverOptions CentralizedEquivalent(const BackendOptions& b) {
   so.robust_init.rotation_floor_rad = b.frame_init.rotation_floor_rad;
   so.robust_init.rotation_drift_rad_per_m = b.frame_init.rotation_drift_rad_per_m;
   so.robust_init.gate_probability = b.drift_gate_probability;
+  so.robust_init.solve_frames = b.frame_init.team && b.frame_init.team_solve;
   return so;
 }
 

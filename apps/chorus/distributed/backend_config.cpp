@@ -66,6 +66,7 @@ std::vector<Key> Keys(BackendOptions* o) {
       Scalar("frame_init.team", &o->frame_init.team),
       Scalar("frame_init.team_period_s", &o->frame_init.team_period_s),
       Scalar("frame_init.team_realign_m", &o->frame_init.team_realign_m),
+      Scalar("frame_init.team_solve", &o->frame_init.team_solve),
       Scalar("frame_init.translation_floor_m", &o->frame_init.translation_floor_m),
       Scalar("frame_init.translation_drift", &o->frame_init.translation_drift),
       Scalar("frame_init.rotation_floor_rad", &o->frame_init.rotation_floor_rad),

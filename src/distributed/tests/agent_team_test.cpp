@@ -3,12 +3,15 @@
 // poses that arrive before the round's start are kept.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <memory>
 
 #include "chorus/distributed/agent.h"
 #include "chorus/distributed/driver.h"
 #include "chorus/distributed/team.h"
 #include "chorus/solver/joined_robots.h"
+#include "chorus/solver/team_frames.h"
+#include "chorus/solver/team_solve.h"
 
 namespace chorus::distributed {
 namespace {
@@ -182,6 +185,65 @@ TEST(TeamFrames, HostileEvidenceIsDroppedWithTheReason) {
   per_robot.Handle({RobotId(1), RobotId(2), FromRobotOne()}, 0.5);
   EXPECT_EQ(per_robot.dropped_messages(), 1u);
   EXPECT_NE(per_robot.last_drop_reason().find("frame_init.team is false"), std::string::npos);
+}
+
+// FrameInitOptions::team_solve: the frame robot 2 takes is the one SolveTeamFrames gives on
+// the evidence it holds (here loop closures with a few centimetres of noise, so that the solve
+// and the alignment's average differ), not the alignment's.
+TEST(TeamFrames, WithTeamSolveARobotTakesTheSolvedFrame) {
+  auto noisy = [](std::vector<Measurement> loops) {
+    for (size_t k = 0; k < loops.size(); ++k) {
+      const double e = 0.05 * std::sin(1.7 * double(k) + double(loops[k].from.robot.value()));
+      loops[k].T_from_to = loops[k].T_from_to * Pose3::FromXYYaw(e, -0.6 * e, 0.2 * e);
+    }
+    return loops;
+  };
+  PoseGraph two = RobotTwo();
+  std::erase_if(two.measurements, [](const Measurement& m) { return m.IsInterRobot(); });
+  for (const Measurement& m : noisy(Loops(1, 2))) two.measurements.push_back(m);
+  FrameEvidenceMsg evidence = FromRobotOne();
+  evidence.loops = noisy(Loops(0, 1));
+  BackendOptions o = Team();
+  o.frame_init.team_solve = true;
+  Agent agent(RobotId(2), o);
+  ASSERT_TRUE(agent.SetGraph(two, false).ok());
+  agent.Handle({RobotId(1), RobotId(2), evidence}, 0.5);
+  agent.Tick(20.0);
+  ASSERT_TRUE(agent.in_global_frame());
+
+  // The same evidence, aligned and solved here.
+  TeamFrameInput in;
+  in.robots = {RobotId(0), RobotId(1), RobotId(2)};
+  in.reference = RobotId(0);
+  in.planar = false;
+  for (const auto& loops : {evidence.loops, noisy(Loops(1, 2))})
+    for (const Measurement& m : loops) {
+      in.loops.push_back(m);
+      for (const GlobalPoseId& id : {m.from, m.to}) {
+        in.local[id] = Local(id.robot.value(), id.pose.value());
+        in.path_length[id] = double(id.pose.value());
+        in.order[id] = int64_t(id.pose.value());
+      }
+    }
+  const SolverOptions cent = CentralizedEquivalent(o);
+  ASSERT_TRUE(cent.robust_init.solve_frames);
+  auto aligned = AlignTeamFrames(in, cent.robust_init);
+  ASSERT_TRUE(aligned.ok());
+  auto solved = SolveTeamFrames(in, *aligned, cent);
+  ASSERT_TRUE(solved.ok()) << solved.status().ToString();
+  ASSERT_TRUE(solved->solved.count(RobotId(2)));
+  const Pose3 T = agent.T_world_local(), S = solved->frames.T_world_local.at(RobotId(2)),
+              A = aligned->T_world_local.at(RobotId(2));
+  EXPECT_LT((T.t - S.t).norm(), 1e-6);
+  EXPECT_GT((S.t - A.t).norm(), 1e-3);  // the test tells them apart
+  EXPECT_LT((T.t - kWorldLocal[2].t).norm(), 0.5);
+  // Off, it takes the alignment's.
+  Agent plain(RobotId(2), Team());
+  ASSERT_TRUE(plain.SetGraph(two, false).ok());
+  plain.Handle({RobotId(1), RobotId(2), evidence}, 0.5);
+  plain.Tick(20.0);
+  ASSERT_TRUE(plain.in_global_frame());
+  EXPECT_LT((plain.T_world_local().t - A.t).norm(), 1e-6);
 }
 
 // With restart rounds, a re-alignment after a restart round moves only the frame the next

@@ -73,6 +73,14 @@ struct FrameInitOptions {
   // team_realign_m (smaller changes are the same frame, better averaged: stage 2 refines it
   // without a restart from the odometry).
   double team_realign_m = 3.0;
+  // After each team alignment, refine the team's frames by a robust solve of the same evidence
+  // (solver/team_solve.h: the loop closures, and each robot's odometry between their
+  // endpoints; GNC with the back-end's kernel), and take this robot's frame from it. A frame
+  // from the alignment alone is only as good as the odometry drift behind its candidates (the
+  // hybrid union graphs of seeds 1 and 3: 17.7 / 27.7 m ATE from the frames alone, 4.2 / 4.0 m
+  // with the solve). Its cost counts towards the alignment's (team_period_s). The centralized
+  // solve gets the same through CentralizedEquivalent (RobustInitOptions::solve_frames).
+  bool team_solve = false;
   // Robust single-pose averaging (GNC-TLS) settings.
   PoseAveragingOptions averaging;
   // A candidate's uncertainty is the loop closure's, propagated, plus the drift of this robot's
