@@ -184,16 +184,20 @@ std::string Agent::Impl::SolveTeam(const TeamFrameInput& in, TeamFrames* frames,
       return "";
     }
     auto mine = solved->frames.T_world_local.find(self);
+    std::string note_fit;
     have_solve_correction = solved->solved.count(self) != 0;
     if (have_solve_correction) {
+      note_fit = ", fit " + std::to_string(solved->fit_rms_m.at(self)) + " m RMS";
       solve_aligned = T->second;
       solve_correction = T->second.Inverse() * mine->second;
     }
-    note = std::string(have_solve_correction ? "; solved" : "; not joined by the solve") +
+    note = std::string(have_solve_correction           ? "; solved"
+                       : solved->too_few_places.count(self) ? "; too few places kept by the solve"
+                                                         : "; not joined by the solve") +
            " (" + std::to_string(solved->num_anchors) + " anchors, " +
            std::to_string(solved->num_kept_loops) + " of " +
            std::to_string(solved->num_within_gate) + " loop closures kept, " +
-           std::to_string(last_solve_compute_s) + " s)";
+           std::to_string(last_solve_compute_s) + " s" + note_fit + ")";
   } else {
     solve_skipped = true;  // Tick aligns again once the period is over
     note = "; the solve of " + std::to_string(now - last_solve_s) + " s ago corrects it";

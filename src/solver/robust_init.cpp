@@ -90,6 +90,9 @@ Status RobustInitialize(PoseGraph* graph, const RobustInitOptions& options,
                 "{} within the drift gate, {} kept): {}",
                 solved.solved.size(), solved.num_anchors, solved.num_loops,
                 solved.num_within_gate, solved.num_kept_loops, solved.summary.BriefReport());
+    for (const auto& [robot, rms] : solved.fit_rms_m)
+      Log().debug("robust init: robot {} frame fitted to its solved anchors, {:.2f} m RMS",
+                  robot.value(), rms);
     frames = std::move(solved.frames);
   }
   RobustInitReport rep;

@@ -99,6 +99,26 @@ PoseGraph AnchorGraph(const TeamFrameInput& in, const TeamFrames& aligned,
   return graph;
 }
 
+// How many of `robot`'s poses in `loops` are apart by the alignment's separation rules, counted
+// along its trajectory from the first.
+size_t IndependentPlaces(const TeamFrameInput& in, const std::vector<Measurement>& loops,
+                         RobotId robot, const RobustInitOptions& o) {
+  std::vector<std::pair<int64_t, double>> own;  // (order, path length)
+  for (const Measurement& m : loops)
+    for (const GlobalPoseId& id : {m.from, m.to})
+      if (id.robot == robot) own.push_back({in.order.at(id), in.path_length.at(id)});
+  std::sort(own.begin(), own.end());
+  size_t places = 0;
+  std::pair<int64_t, double> last;
+  for (const auto& p : own)
+    if (places == 0 || (p.first - last.first >= o.min_separation_poses &&
+                        p.second - last.second >= o.min_separation_m)) {
+      ++places;
+      last = p;
+    }
+  return places;
+}
+
 }  // namespace
 
 Result<TeamSolve> SolveTeamFrames(const TeamFrameInput& in, const TeamFrames& aligned,
@@ -200,6 +220,17 @@ Result<TeamSolve> SolveTeamFrames(const TeamFrameInput& in, const TeamFrames& al
     }
     const Pose3 T = FitFrame(local, world, in.planar);
     if (!T.AllFinite()) continue;
+    // The frame is taken from the solve only when the robot's kept loop closures are at as
+    // many independent places as the alignment accepts a frame on (RobustInitOptions::
+    // min_inliers, apart by min_separation_poses and min_separation_m along its trajectory).
+    // This does not catch every wrong solve: on partial evidence GNC can settle on a wrong
+    // configuration of several robots that is consistent (a simulated hybrid robot moved
+    // 284 m on 11 independent places, its solved endpoints 0.06 m RMS from a rigid frame).
+    if (IndependentPlaces(in, kept, robot, options.robust_init) <
+        static_cast<size_t>(options.robust_init.min_inliers)) {
+      out.too_few_places.insert(robot);
+      continue;
+    }
     double sum = 0.0;
     for (size_t i = 0; i < local.size(); ++i) sum += (T * local[i].t - world[i].t).squaredNorm();
     out.frames.T_world_local[robot] = T;

@@ -140,8 +140,9 @@ TEST(TeamSolve, OutliersDoNotMoveTheFrames) {
         << "robot " << r.value();
 }
 
-// A robot the solve does not join to the reference through at least two kept loop closures
-// keeps the alignment's frame; robots the alignment left out stay out.
+// A robot the solve does not join to the reference through at least two kept loop closures, or
+// whose kept ones are at fewer than min_inliers independent places, keeps the alignment's
+// frame; robots the alignment left out stay out.
 TEST(TeamSolve, RobotsTheSolveDoesNotJoinKeepTheirAlignedFrame) {
   DriftingTeam team;
   SolverOptions so;
@@ -160,6 +161,20 @@ TEST(TeamSolve, RobotsTheSolveDoesNotJoinKeepTheirAlignedFrame) {
   m.to = b;
   m.T_from_to = (given.T_world_local.at(r3) * team.in.local.at(a)).Inverse() * team.world.at(b);
   team.in.loops.push_back(m);
+  // Robot 5: two loop closures with robot 0 one metre apart, both kept: joined, but at one
+  // place.
+  given.T_world_local[RobotId(5)] = Pose3::FromXYYaw(2.0, -20.0, 0.0);
+  for (uint64_t i : {40, 41}) {
+    const GlobalPoseId e(5, i), f(0, i);
+    team.in.local[e] = Pose3::FromXYYaw(double(i) - 2.0, 20.0, 0.0);
+    team.in.path_length[e] = double(i);
+    team.in.order[e] = int64_t(i);
+    m.from = e;
+    m.to = f;
+    m.T_from_to = (given.T_world_local.at(RobotId(5)) * team.in.local.at(e)).Inverse() *
+                  team.world.at(f);
+    team.in.loops.push_back(m);
+  }
   // Robot 4 is not aligned; its loop closure with robot 0 is not evidence.
   const GlobalPoseId c(4, 7);
   team.in.local[c] = Pose3();
@@ -171,7 +186,14 @@ TEST(TeamSolve, RobotsTheSolveDoesNotJoinKeepTheirAlignedFrame) {
   auto solved = SolveTeamFrames(team.in, given, so);
   ASSERT_TRUE(solved.ok()) << solved.status().ToString();
   EXPECT_FALSE(solved->solved.count(r3));
-  EXPECT_EQ(solved->num_loops, 14u);
+  EXPECT_FALSE(solved->too_few_places.count(r3));  // not joined at all
+  EXPECT_FALSE(solved->solved.count(RobotId(5)));
+  EXPECT_TRUE(solved->too_few_places.count(RobotId(5)));
+  EXPECT_LT((solved->frames.T_world_local.at(RobotId(5)).t -
+             given.T_world_local.at(RobotId(5)).t)
+                .norm(),
+            1e-12);
+  EXPECT_EQ(solved->num_loops, 16u);
   EXPECT_LT((solved->frames.T_world_local.at(r3).t - given.T_world_local.at(r3).t).norm(), 1e-12);
   EXPECT_FALSE(solved->frames.T_world_local.count(RobotId(4)));
   EXPECT_TRUE(solved->solved.count(team.r1));

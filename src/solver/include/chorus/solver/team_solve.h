@@ -22,9 +22,11 @@
 //     frame, so the others are fitted to where its odometry puts it).
 // A robot's frame is then the rigid transform that best maps its anchors' odometry-frame
 // positions (and their axes, 1 m out, so that one anchor or a straight stretch still fixes the
-// rotation) onto the solved ones (least squares, Umeyama). A robot none of whose kept loop
-// closures (weight >= 0.5) joins it to the reference through other kept ones keeps its frame
-// from `aligned`. The reference keeps its frame. Deterministic.
+// rotation) onto the solved ones (least squares, Umeyama). A robot keeps its frame from
+// `aligned` when the solve does not join it to the reference (JoinedRobots: kept loop closures,
+// weight >= 0.5), or when its kept loop closures are at fewer independent places than the
+// alignment accepts a frame on (RobustInitOptions::min_inliers, min_separation_poses,
+// min_separation_m). The reference keeps its frame. Deterministic.
 //
 // Only what stage 1 gossips is needed (TeamFrameInput), so every robot holding the same
 // evidence gets the same frames; distributed::FrameInitOptions::team_solve runs it on each
@@ -42,6 +44,9 @@ struct TeamSolve {
   // `aligned` with the frames of the robots the solve joined to the reference replaced.
   TeamFrames frames;
   std::set<RobotId> solved;  // robots whose frames come from the solve (the reference not)
+  // Robots joined whose kept loop closures are at fewer than min_inliers independent places
+  // (they keep their aligned frames).
+  std::set<RobotId> too_few_places;
   size_t num_anchors = 0;  // endpoints of the kept loop closures
   size_t num_loops = 0;          // loop closures between aligned robots...
   size_t num_within_gate = 0;    // ...within the drift gate of `aligned` (GNC candidates)...
