@@ -99,24 +99,22 @@ PoseGraph AnchorGraph(const TeamFrameInput& in, const TeamFrames& aligned,
   return graph;
 }
 
-// How many of `robot`'s poses in `loops` are apart by the alignment's separation rules, counted
-// along its trajectory from the first.
+// How many of `robot`'s poses in `loops` count as independent places under the alignment's
+// rules (frame_consensus.h: IndependentCount).
 size_t IndependentPlaces(const TeamFrameInput& in, const std::vector<Measurement>& loops,
-                         RobotId robot, const RobustInitOptions& o) {
-  std::vector<std::pair<int64_t, double>> own;  // (order, path length)
+                         RobotId robot, const RobustInitOptions& options) {
+  std::vector<ConsensusCandidate> own;
   for (const Measurement& m : loops)
     for (const GlobalPoseId& id : {m.from, m.to})
-      if (id.robot == robot) own.push_back({in.order.at(id), in.path_length.at(id)});
-  std::sort(own.begin(), own.end());
-  size_t places = 0;
-  std::pair<int64_t, double> last;
-  for (const auto& p : own)
-    if (places == 0 || (p.first - last.first >= o.min_separation_poses &&
-                        p.second - last.second >= o.min_separation_m)) {
-      ++places;
-      last = p;
-    }
-  return places;
+      if (id.robot == robot) {
+        ConsensusCandidate c;
+        c.pose_index = in.order.at(id);
+        c.path_length_m = in.path_length.at(id);
+        own.push_back(c);
+      }
+  std::vector<size_t> all(own.size());
+  for (size_t k = 0; k < all.size(); ++k) all[k] = k;
+  return IndependentCount(all, own, Rules(options));
 }
 
 }  // namespace

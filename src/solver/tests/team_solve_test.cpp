@@ -51,6 +51,12 @@ struct DriftingTeam {
     for (int i : {10, 45, 80, 115, 150, 185, 220, 255}) Add({1, uint64_t(i)}, {0, uint64_t(i)});
     for (int i : {30, 90, 150, 210, 270}) Add({2, uint64_t(i)}, {1, uint64_t(i)});
   }
+  // A pose of another robot, `id.pose` metres along its path.
+  void AddPose(const GlobalPoseId& id, const Pose3& local) {
+    in.local[id] = local;
+    in.path_length[id] = double(id.pose.value());
+    in.order[id] = int64_t(id.pose.value());
+  }
   void Add(const GlobalPoseId& a, const GlobalPoseId& b) {
     Measurement m;
     m.from = a;
@@ -153,9 +159,7 @@ TEST(TeamSolve, RobotsTheSolveDoesNotJoinKeepTheirAlignedFrame) {
   const RobotId r3{3};
   given.T_world_local[r3] = Pose3::FromXYYaw(1.0, 20.0, 0.0);
   const GlobalPoseId a(3, 5), b(0, 5);
-  team.in.local[a] = Pose3::FromXYYaw(4.0, -20.0, 0.0);
-  team.in.path_length[a] = 5.0;
-  team.in.order[a] = 5;
+  team.AddPose(a, Pose3::FromXYYaw(4.0, -20.0, 0.0));
   Measurement m;
   m.from = a;
   m.to = b;
@@ -166,9 +170,7 @@ TEST(TeamSolve, RobotsTheSolveDoesNotJoinKeepTheirAlignedFrame) {
   given.T_world_local[RobotId(5)] = Pose3::FromXYYaw(2.0, -20.0, 0.0);
   for (uint64_t i : {40, 41}) {
     const GlobalPoseId e(5, i), f(0, i);
-    team.in.local[e] = Pose3::FromXYYaw(double(i) - 2.0, 20.0, 0.0);
-    team.in.path_length[e] = double(i);
-    team.in.order[e] = int64_t(i);
+    team.AddPose(e, Pose3::FromXYYaw(double(i) - 2.0, 20.0, 0.0));
     m.from = e;
     m.to = f;
     m.T_from_to = (given.T_world_local.at(RobotId(5)) * team.in.local.at(e)).Inverse() *
@@ -177,9 +179,7 @@ TEST(TeamSolve, RobotsTheSolveDoesNotJoinKeepTheirAlignedFrame) {
   }
   // Robot 4 is not aligned; its loop closure with robot 0 is not evidence.
   const GlobalPoseId c(4, 7);
-  team.in.local[c] = Pose3();
-  team.in.path_length[c] = 0.0;
-  team.in.order[c] = 7;
+  team.AddPose(c, Pose3());
   m.from = c;
   m.to = {0, 7};
   team.in.loops.push_back(m);
