@@ -217,6 +217,8 @@ struct Agent::Impl {
   std::string SolveTeam(const TeamFrameInput& in, TeamFrames* frames, const SolverOptions& cent,
                         double now);
   double SolvePeriod() const;
+  // How far frame `a` puts one of this robot's odometry-frame poses from where `b` does, at most.
+  double FarthestMove(const Pose3& a, const Pose3& b) const;
   // At the end of a completed restart round: what SupportCheck needs (`owned`: this robot's
   // final weights of the inter-robot loop closures it owns, per other robot).
   void ArmSupportCheck(const std::map<RobotId, std::vector<std::pair<EdgeKey, double>>>& owned,

@@ -129,9 +129,7 @@ void Agent::Impl::AlignTeam(double now) {
                           " loop closures of " + std::to_string(robots.size()) + " robots" +
                           solve_note;
   if (!in_global) return TakeFrame(T->second, "in the global frame (" + how + ")");
-  double moved = 0.0;
-  for (const auto& [id, P] : local_poses)
-    moved = std::max(moved, ((T->second * P).t - (T_world_local * P).t).norm());
+  const double moved = FarthestMove(T->second, T_world_local);
   const bool far = moved > options.frame_init.team_realign_m;
   const std::string what = "moved up to " + std::to_string(moved) + " m; " + how;
   if (restart_solved) {  // (only restart rounds set it)
@@ -152,6 +150,12 @@ void Agent::Impl::AlignTeam(double now) {
   TakeFrame(T->second, "re-aligned in the global frame (" + what + ")");
 }
 
+double Agent::Impl::FarthestMove(const Pose3& a, const Pose3& b) const {
+  double moved = 0.0;
+  for (const auto& [id, P] : local_poses) moved = std::max(moved, ((a * P).t - (b * P).t).norm());
+  return moved;
+}
+
 double Agent::Impl::SolvePeriod() const {
   // As often as it costs at most 5 % of the robot's time, every team_period_s at the most.
   return std::max(options.frame_init.team_period_s, 20.0 * last_solve_compute_s);
@@ -162,14 +166,12 @@ std::string Agent::Impl::SolveTeam(const TeamFrameInput& in, TeamFrames* frames,
   auto T = frames->T_world_local.find(self);
   if (!cent.robust_init.solve_frames || T == frames->T_world_local.end()) {
     have_solve_correction = false;
+    solve_skipped = false;  // nothing to solve for this robot until an alignment places it
     return "";
   }
   // An alignment that moved the frame far from the one the last solve started from (another
   // hypothesis) makes its correction meaningless: solve again at once.
-  double moved = 0.0;
-  if (have_solve_correction)
-    for (const auto& [id, P] : local_poses)
-      moved = std::max(moved, ((T->second * P).t - (solve_aligned * P).t).norm());
+  const double moved = have_solve_correction ? FarthestMove(T->second, solve_aligned) : 0.0;
   std::string note;
   solve_skipped = false;
   if (now - last_solve_s >= SolvePeriod() || moved > options.frame_init.team_realign_m) {

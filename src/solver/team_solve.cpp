@@ -167,7 +167,8 @@ Result<TeamSolve> SolveTeamFrames(const TeamFrameInput& in, const TeamFrames& al
   // GNC warm-started from the aligned frames, without the chordal relaxations (a global start
   // for graphs with no initial guess), at a faster mu schedule: on the hybrid union graphs of
   // seeds 1 and 3 the frames' ATE is 4.22 / 3.99 m against 4.21 / 4.09 m with the solver's
-  // schedule, in 1.64 / 0.91 s of CPU against 3.10 / 1.51 s.
+  // schedule, in 1.64 / 0.91 s of CPU against 3.10 / 1.51 s (measured before the least-squares
+  // pass below was added).
   so.gnc.chordal_each_step = false;
   so.gnc.final_chordal_restart = false;
   so.gnc.mu_step = std::max(so.gnc.mu_step, kMuStep);
