@@ -193,16 +193,23 @@ std::string Agent::Impl::SolveTeam(const TeamFrameInput& in, TeamFrames* frames,
       solve_aligned = T->second;
       solve_correction = T->second.Inverse() * mine->second;
     }
-    note = std::string(have_solve_correction           ? "; solved"
-                       : solved->too_few_places.count(self) ? "; too few places kept by the solve"
-                                                         : "; not joined by the solve") +
+    auto share = solved->alignment_inliers_kept.find(self);
+    if (share != solved->alignment_inliers_kept.end())
+      note_fit += ", " + std::to_string(share->second.first) + " of the alignment's " +
+                  std::to_string(share->second.second) + " kept";
+    note = std::string(have_solve_correction                 ? "; solved"
+                       : solved->too_few_places.count(self)  ? "; too few places kept by the solve"
+                       : solved->left_hypothesis.count(self) ? "; the solve left the alignment's "
+                                                               "hypothesis"
+                                                             : "; not joined by the solve") +
            " (" + std::to_string(solved->num_anchors) + " anchors, " +
            std::to_string(solved->num_kept_loops) + " of " +
            std::to_string(solved->num_within_gate) + " loop closures kept, " +
            std::to_string(last_solve_compute_s) + " s" + note_fit + ")";
   } else {
     solve_skipped = true;  // Tick aligns again once the period is over
-    note = "; the solve of " + std::to_string(now - last_solve_s) + " s ago corrects it";
+    note = "; the solve of " + std::to_string(now - last_solve_s) + " s ago " +
+           (have_solve_correction ? "corrects it" : "left it as aligned");
   }
   if (have_solve_correction) T->second = T->second * solve_correction;
   return note;

@@ -55,6 +55,7 @@ struct Estimate {
   size_t support = 0;  // independent inliers: what ranks the robots
   FrameAcceptance acceptance = FrameAcceptance::kRejected;
   std::set<RobotId> support_robots;
+  std::vector<size_t> inlier_loops;  // indices into TeamFrameInput::loops
 };
 
 class Aligner {
@@ -77,6 +78,7 @@ class Aligner {
     std::vector<Matrix6d> information;
     std::vector<ConsensusCandidate> consensus;
     std::vector<RobotId> other_robot;  // per candidate
+    std::vector<size_t> loop_index;    // per candidate: into in_.loops
     auto loops = by_robot_.find(r);
     if (loops == by_robot_.end()) return Estimate{};
     for (size_t k : loops->second) {
@@ -99,6 +101,7 @@ class Aligner {
       information.push_back(info);
       consensus.push_back({T0, T_local_mine, in_.path_length.at(mine), in_.order.at(mine), info});
       other_robot.push_back(other.robot);
+      loop_index.push_back(k);
     }
     if (candidates.empty()) return Estimate{};
     Estimate e;
@@ -116,7 +119,10 @@ class Aligner {
       e.support = fc.best.independent;
       e.acceptance = fc.acceptance;
     }
-    for (size_t k : e.average.inliers) e.support_robots.insert(other_robot[k]);
+    for (size_t k : e.average.inliers) {
+      e.support_robots.insert(other_robot[k]);
+      e.inlier_loops.push_back(loop_index[k]);
+    }
     return e;
   }
 
@@ -146,7 +152,7 @@ Result<TeamFrames> AlignTeamFrames(const TeamFrameInput& in, const RobustInitOpt
   TeamFrames out;
   std::map<RobotId, Pose3>& T_world_local = out.T_world_local;
   T_world_local[in.reference] = in.T_world_reference;
-  out.robots.push_back({in.reference, 0, 0, true, 0, FrameAcceptance::kRejected, {}});
+  out.robots.push_back({in.reference, 0, 0, true, 0, FrameAcceptance::kRejected, {}, {}});
   std::set<RobotId> pending = robots;
   pending.erase(in.reference);
 
@@ -160,7 +166,7 @@ Result<TeamFrames> AlignTeamFrames(const TeamFrameInput& in, const RobustInitOpt
   auto accept = [&](RobotId r, const Estimate& e) {
     set_frame(r, e);
     out.robots.push_back({r, e.candidates, e.average.inliers.size(), true, e.support, e.acceptance,
-                          e.support_robots});
+                          e.support_robots, e.inlier_loops});
     pending.erase(r);
   };
   // Either order judges a robot against the robots aligned before it only. This one-shot re-check
@@ -266,12 +272,12 @@ Result<TeamFrames> AlignTeamFrames(const TeamFrameInput& in, const RobustInitOpt
     auto it = accepted.find(robot.robot);
     if (it == accepted.end()) continue;
     const Estimate& e = it->second;
-    robot = {robot.robot, e.candidates, e.average.inliers.size(), true,
-             e.support,   e.acceptance, e.support_robots};
+    robot = {robot.robot, e.candidates,   e.average.inliers.size(), true,
+             e.support,   e.acceptance, e.support_robots,           e.inlier_loops};
     out.num_rejected_candidates += e.candidates - e.average.inliers.size();
   }
   for (RobotId r : pending)
-    out.robots.push_back({r, 0, 0, false, 0, FrameAcceptance::kRejected, {}});
+    out.robots.push_back({r, 0, 0, false, 0, FrameAcceptance::kRejected, {}, {}});
   return out;
 }
 

@@ -3,8 +3,10 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <set>
 #include <vector>
 
+#include "chorus/common/log.h"
 #include "chorus/solver/frame_consensus.h"
 #include "chorus/solver/joined_robots.h"
 #include "chorus/solver/robust_kernel.h"
@@ -132,7 +134,9 @@ Result<TeamSolve> SolveTeamFrames(const TeamFrameInput& in, const TeamFrames& al
   out.frames = aligned;
 
   std::vector<Measurement> gated;
-  for (const Measurement& m : in.loops) {
+  std::vector<size_t> gated_index;  // per gated loop closure: its index in in.loops
+  for (size_t index = 0; index < in.loops.size(); ++index) {
+    const Measurement& m = in.loops[index];
     if (!m.IsInterRobot()) continue;
     for (const GlobalPoseId& id : {m.from, m.to}) {
       auto local = in.local.find(id);
@@ -155,6 +159,7 @@ Result<TeamSolve> SolveTeamFrames(const TeamFrameInput& in, const TeamFrames& al
     loop.known_inlier = false;
     loop.weight = 1.0;
     gated.push_back(loop);
+    gated_index.push_back(index);
   }
   out.num_within_gate = gated.size();
   if (gated.empty()) return out;
@@ -177,8 +182,12 @@ Result<TeamSolve> SolveTeamFrames(const TeamFrameInput& in, const TeamFrames& al
   // would split the chains they lie on, and each split stiffens a chain (its deviation grows
   // with the path length, not its variance).
   std::vector<Measurement> kept;
+  std::set<size_t> kept_index;  // into in.loops
   for (size_t k = 0; k < gated.size(); ++k)
-    if (robust.weights[k] >= kKeptLoopWeight) kept.push_back(gated[k]);
+    if (robust.weights[k] >= kKeptLoopWeight) {
+      kept.push_back(gated[k]);
+      kept_index.insert(gated_index[k]);
+    }
   out.num_kept_loops = kept.size();
   if (kept.empty()) return out;
   std::map<GlobalPoseId, Pose3> start;
@@ -222,19 +231,53 @@ Result<TeamSolve> SolveTeamFrames(const TeamFrameInput& in, const TeamFrames& al
     // The frame is taken from the solve only when the robot's kept loop closures are at as
     // many independent places as the alignment accepts a frame on (RobustInitOptions::
     // min_inliers, apart by min_separation_poses and min_separation_m along its trajectory).
-    // This does not catch every wrong solve: on partial evidence GNC can settle on a wrong
-    // configuration of several robots that is consistent (a simulated hybrid robot moved
-    // 284 m on 11 independent places, its solved endpoints 0.06 m RMS from a rigid frame).
     if (IndependentPlaces(in, kept, robot, options.robust_init) <
         static_cast<size_t>(options.robust_init.min_inliers)) {
       out.too_few_places.insert(robot);
       continue;
+    }
+    // ...and only when the loop closures the alignment's frame rests on that the solve kept
+    // are at min_inliers independent places too: the solve refines the alignment's hypothesis,
+    // it does not replace it. (Not "half of them": the alignment's inliers agree within the
+    // drift model, the solve's within the loop closures' noise; on a simulated hybrid union graph
+    // the solve kept 20-37 % of them, at 33-72 % of their places, and was right.)
+    auto how = std::find_if(aligned.robots.begin(), aligned.robots.end(),
+                            [&](const TeamFrameRobot& r) { return r.robot == robot; });
+    if (how != aligned.robots.end() && !how->inlier_loops.empty()) {
+      std::vector<Measurement> still;
+      for (size_t k : how->inlier_loops)
+        if (kept_index.count(k)) still.push_back(in.loops[k]);
+      const size_t places = IndependentPlaces(in, still, robot, options.robust_init);
+      out.alignment_inliers_kept[robot] = {still.size(), how->inlier_loops.size()};
+      Log().debug("team solve: robot {} kept {} of its {} alignment inliers, at {} of {} places",
+                  robot.value(), still.size(), how->inlier_loops.size(), places,
+                  how->independent);
+      if (places < static_cast<size_t>(options.robust_init.min_inliers)) {
+        out.left_hypothesis.insert(robot);
+        continue;
+      }
     }
     double sum = 0.0;
     for (size_t i = 0; i < local.size(); ++i) sum += (T * local[i].t - world[i].t).squaredNorm();
     out.frames.T_world_local[robot] = T;
     out.solved.insert(robot);
     out.fit_rms_m[robot] = std::sqrt(sum / static_cast<double>(local.size()));
+  }
+  // A robot aligned through one whose solve left its hypothesis moved with it: it keeps its
+  // aligned frame too (transitively).
+  for (bool grew = true; grew;) {
+    grew = false;
+    for (const TeamFrameRobot& r : aligned.robots) {
+      if (!out.solved.count(r.robot)) continue;
+      const bool through = std::any_of(r.support_robots.begin(), r.support_robots.end(),
+                                       [&](RobotId s) { return out.left_hypothesis.count(s); });
+      if (!through) continue;
+      out.solved.erase(r.robot);
+      out.fit_rms_m.erase(r.robot);
+      out.frames.T_world_local[r.robot] = aligned.T_world_local.at(r.robot);
+      out.left_hypothesis.insert(r.robot);
+      grew = true;
+    }
   }
   return out;
 }

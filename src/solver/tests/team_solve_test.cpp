@@ -109,6 +109,9 @@ TEST(TeamSolve, FramesFromTheSolveFollowTheLoopClosuresNotTheDrift) {
   EXPECT_LT(after, 0.6 * before) << before << " -> " << after;
   // What a rigid frame cannot follow: the bend of each robot's odometry.
   for (RobotId r : {team.r1, team.r2}) EXPECT_GT(solved->fit_rms_m.at(r), 0.1);
+  // The solve keeps every loop closure the alignment's frames rest on.
+  EXPECT_EQ(solved->alignment_inliers_kept.at(team.r1), std::make_pair(size_t{8}, size_t{8}));
+  EXPECT_TRUE(solved->left_hypothesis.empty());
 }
 
 // Gross outliers between robots 0 and 1: the drift gate leaves most out, GNC the rest; the
@@ -197,6 +200,49 @@ TEST(TeamSolve, RobotsTheSolveDoesNotJoinKeepTheirAlignedFrame) {
   EXPECT_LT((solved->frames.T_world_local.at(r3).t - given.T_world_local.at(r3).t).norm(), 1e-12);
   EXPECT_FALSE(solved->frames.T_world_local.count(RobotId(4)));
   EXPECT_TRUE(solved->solved.count(team.r1));
+}
+
+// A rival hypothesis for robot 1 with more loop closures than the alignment's, at fewer
+// places (an aliased stretch: 24 loop closures at 3 places, all consistent with robot 1 40 m
+// off its frame): GNC, which counts loop closures, keeps the rival and drops the alignment's
+// inliers (those it keeps are at fewer than min_inliers places); robot 1 then keeps its aligned
+// frame, and so does robot 2, aligned through it (the
+// solve moved it with robot 1).
+TEST(TeamSolve, ASolveThatLeavesTheAlignmentsHypothesisIsNotTaken) {
+  DriftingTeam team;
+  SolverOptions so;
+  auto aligned = AlignTeamFrames(team.in, so.robust_init);
+  ASSERT_TRUE(aligned.ok());
+  auto inliers = [&](RobotId r) {
+    for (const TeamFrameRobot& t : aligned->robots)
+      if (t.robot == r) return t.inlier_loops;
+    return std::vector<size_t>{};
+  };
+  EXPECT_EQ(inliers(team.r1), (std::vector<size_t>{0, 1, 2, 3, 4, 5, 6, 7}));
+  EXPECT_EQ(inliers(team.r2).size(), 5u);
+  const Pose3 rival = aligned->T_world_local.at(team.r1) * Pose3::FromXYYaw(0.0, 40.0, 0.0);
+  for (int start : {250, 270, 290})
+    for (int i = start; i < start + 8; ++i) {
+      Measurement m;
+      m.from = {1, uint64_t(i)};
+      m.to = {0, uint64_t(i)};
+      m.T_from_to = (rival * team.in.local.at(m.from)).Inverse() * team.world.at(m.to);
+      m.information.diagonal() << 100, 100, 100, 3000, 3000, 3000;
+      team.in.loops.push_back(m);
+    }
+  auto solved = SolveTeamFrames(team.in, *aligned, so);
+  ASSERT_TRUE(solved.ok()) << solved.status().ToString();
+  ASSERT_EQ(solved->num_within_gate, 13u + 24u) << "the rival must reach GNC";
+  ASSERT_TRUE(solved->alignment_inliers_kept.count(team.r1));
+  EXPECT_LT(solved->alignment_inliers_kept.at(team.r1).first, 4u);
+  EXPECT_EQ(solved->alignment_inliers_kept.at(team.r1).second, 8u);
+  for (RobotId r : {team.r1, team.r2}) {
+    EXPECT_TRUE(solved->left_hypothesis.count(r)) << "robot " << r.value();
+    EXPECT_FALSE(solved->solved.count(r)) << "robot " << r.value();
+    EXPECT_LT((solved->frames.T_world_local.at(r).t - aligned->T_world_local.at(r).t).norm(),
+              1e-12)
+        << "robot " << r.value();
+  }
 }
 
 TEST(TeamSolve, BadInputIsAnErrorNamingIt) {

@@ -48,6 +48,7 @@ struct TeamFrameRobot {
   size_t independent = 0;  // inliers at distinct places (FrameAlignment::kConsensus)
   FrameAcceptance acceptance = FrameAcceptance::kRejected;  // the reference: kRejected
   std::set<RobotId> support_robots;  // robots whose loop closures are among the inliers
+  std::vector<size_t> inlier_loops;  // the inliers: indices into TeamFrameInput::loops
 };
 
 struct TeamFrames {

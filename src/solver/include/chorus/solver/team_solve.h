@@ -26,7 +26,14 @@
 // `aligned` when the solve does not join it to the reference (JoinedRobots: kept loop closures,
 // weight >= 0.5), or when its kept loop closures are at fewer independent places than the
 // alignment accepts a frame on (RobustInitOptions::min_inliers, min_separation_poses,
-// min_separation_m). The reference keeps its frame. Deterministic.
+// min_separation_m), or when those of the loop closures the alignment's frame rests on
+// (TeamFrameRobot::inlier_loops) that the solve kept are at fewer such places: the solve
+// refines the hypothesis the alignment picked on independent places, it does not replace it
+// (GNC counts loop closures, not places; on partial evidence it settled on a configuration of
+// several robots that was consistent and wrong: a simulated hybrid robot moved 283 m, its
+// solved endpoints 0.06 m RMS from a rigid frame, on 11 independent places). A robot aligned
+// through one that left its hypothesis keeps its aligned frame too. The reference keeps its
+// frame. Deterministic.
 //
 // Only what stage 1 gossips is needed (TeamFrameInput), so every robot holding the same
 // evidence gets the same frames; distributed::FrameInitOptions::team_solve runs it on each
@@ -47,6 +54,11 @@ struct TeamSolve {
   // Robots joined whose kept loop closures are at fewer than min_inliers independent places
   // (they keep their aligned frames).
   std::set<RobotId> too_few_places;
+  // Robots joined whose solve kept their alignment inliers at fewer than min_inliers independent
+  // places, and those aligned through them (all keep their aligned frames); per joined robot,
+  // how many of its alignment inliers the solve kept.
+  std::set<RobotId> left_hypothesis;
+  std::map<RobotId, std::pair<size_t, size_t>> alignment_inliers_kept;  // (kept, of)
   size_t num_anchors = 0;  // endpoints of the kept loop closures
   size_t num_loops = 0;          // loop closures between aligned robots...
   size_t num_within_gate = 0;    // ...within the drift gate of `aligned` (GNC candidates)...
