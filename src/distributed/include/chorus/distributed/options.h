@@ -78,8 +78,11 @@ struct FrameInitOptions {
   // endpoints; GNC with the back-end's kernel), and take this robot's frame from it. A frame
   // from the alignment alone is only as good as the odometry drift behind its candidates (the
   // hybrid union graphs of seeds 1 and 3: 17.7 / 27.7 m ATE from the frames alone, 3.8 / 3.8 m
-  // with the solve; in runs it is not yet safe on partial evidence, docs/benchmarks.md). Its cost counts towards the alignment's (team_period_s). The centralized
-  // solve gets the same through CentralizedEquivalent (RobustInitOptions::solve_frames).
+  // with the solve). Off by default: in runs it helps hybrid Distance and hurts tunnels
+  // Distance, where each solve of the whole evidence costs seconds of CPU on every robot
+  // (docs/benchmarks/experiments.md, stop 22). Its cost counts towards the alignment's
+  // (team_period_s). The centralized solve gets the same through CentralizedEquivalent
+  // (RobustInitOptions::solve_frames).
   bool team_solve = false;
   // Robust single-pose averaging (GNC-TLS) settings.
   PoseAveragingOptions averaging;
