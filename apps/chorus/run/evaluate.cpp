@@ -387,8 +387,20 @@ Result<eval::RunReport> EvaluateRun(const ExperimentOptions& o, const TeamLayout
       G2oWriteOptions cw;
       cw.key_format = KeyFormat::kSymbol;
       CHORUS_RETURN_IF_ERROR(WriteG2o(c->result.graph, P(L.dir, "graph_cent.g2o"), cw));
-      for (RobotId rid : c->result.graph.Robots())
-        CHORUS_RETURN_IF_ERROR(WriteTum(TrajectoryOf(c->result.graph, rid),
+      // The union graph has no timestamps (g2o): Cent's trajectories take the ground truth's
+      // (pose-graph missions) or the coarse nodes' (keyframe missions), as Dist's have, so that
+      // evo associates them by time.
+      PoseGraph stamped = c->result.graph;
+      std::map<GlobalPoseId, int64_t> stamps = coarse_times;
+      if (!L.keyframes)
+        for (const auto& [robot, samples_r] : gt->robots)
+          for (const eval::TrajectorySample& s : samples_r) stamps[GlobalPoseId(robot, s.id)] = s.t_ns;
+      for (auto& [id, node] : stamped.poses) {
+        auto t = stamps.find(id);
+        if (node.t_ns == kNoTimestamp && t != stamps.end()) node.t_ns = t->second;
+      }
+      for (RobotId rid : stamped.Robots())
+        CHORUS_RETURN_IF_ERROR(WriteTum(TrajectoryOf(stamped, rid),
                                         P(L.dir, "trajectories", "cent", "robot" + std::to_string(rid.value()) + ".tum")));
       r.cent.robots_in_global_frame = c->aligned.size();
       dist_on_cent = DistOnCentRobots(dist_est, c->aligned, *gt);

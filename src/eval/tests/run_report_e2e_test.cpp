@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
+#include <string>
 
 #include "chorus/eval/run_report.h"
 
@@ -77,6 +79,22 @@ TEST(RunEndToEnd, ThreeRobotProcessesGiveTheTables) {
                         "trajectories/gt/robot0.tum", "trajectories/dist/robot2.tum",
                         "trajectories/cent/robot1.tum"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
+  // Cent's trajectories carry the mission's timestamps, as Dist's do (evo associates by time).
+  {
+    auto stamps = [](const fs::path& p) {
+      std::set<std::string> t;
+      std::ifstream in(p);
+      for (std::string line; std::getline(in, line);)
+        if (!line.empty() && line[0] != '#') t.insert(line.substr(0, line.find(' ')));
+      return t;
+    };
+    const std::set<std::string> gt = stamps(out / "trajectories/gt/robot1.tum");
+    const std::set<std::string> cent = stamps(out / "trajectories/cent/robot1.tum");
+    ASSERT_GT(cent.size(), 10u);
+    size_t unmatched = 0;
+    for (const std::string& t : cent) unmatched += gt.count(t) == 0;
+    EXPECT_EQ(unmatched, 0u) << "of " << cent.size() << " Cent timestamps";
+  }
   std::ifstream md(out / "report.md");
   const std::string report((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
   EXPECT_NE(report.find("| Dist |"), std::string::npos);
