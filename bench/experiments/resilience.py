@@ -25,23 +25,39 @@ def align(e, g):
     return r, mg - r @ me
 
 
-pairs = {}
-for r in s["robots"]:
-    k = r["robot"]
-    ep = os.path.join(run, "trajectories", "dist", f"robot{k}.tum")
-    gp = os.path.join(run, "trajectories", "gt", f"robot{k}.tum")
-    if not (r["in_global_frame"] and os.path.exists(ep) and os.path.exists(gp)):
-        continue
-    e, g = read_tum(ep), read_tum(gp)
-    gi = {round(t * 1000): i for i, t in enumerate(g[:, 0])}
-    idx = [(i, gi[round(t * 1000)]) for i, t in enumerate(e[:, 0]) if round(t * 1000) in gi]
-    if idx:
-        pairs[k] = (e[[a for a, _ in idx], 1:4], g[[b for _, b in idx], 1:4])
-rmse = {}
-if pairs:
+def matched(system, robots):
+    """Per robot: its estimated and true positions at the shared timestamps."""
+    out = {}
+    for k in robots:
+        ep = os.path.join(run, "trajectories", system, f"robot{k}.tum")
+        gp = os.path.join(run, "trajectories", "gt", f"robot{k}.tum")
+        if not (os.path.exists(ep) and os.path.exists(gp)):
+            continue
+        e, g = read_tum(ep), read_tum(gp)
+        gi = {round(t * 1000): i for i, t in enumerate(g[:, 0])}
+        idx = [(i, gi[round(t * 1000)]) for i, t in enumerate(e[:, 0]) if round(t * 1000) in gi]
+        if idx:
+            out[k] = (e[[a for a, _ in idx], 1:4], g[[b for _, b in idx], 1:4])
+    return out
+
+
+def ate(pairs):
+    """Per robot RMSE and the team's, after one rigid alignment of all of `pairs`."""
+    if not pairs:
+        return {}, None
     R, t = align(np.vstack([p[0] for p in pairs.values()]), np.vstack([p[1] for p in pairs.values()]))
-    for k, (e, g) in pairs.items():
-        rmse[k] = float(np.sqrt(np.mean(np.sum((e @ R.T + t - g) ** 2, 1))))
+    sq = {k: np.sum((e @ R.T + t - g) ** 2, 1) for k, (e, g) in pairs.items()}
+    team = float(np.sqrt(np.mean(np.concatenate(list(sq.values())))))
+    return {k: float(np.sqrt(np.mean(v))) for k, v in sq.items()}, team
+
+
+rmse, _ = ate(matched("dist", [r["robot"] for r in s["robots"] if r["in_global_frame"]]))
+# The robots whose last process finished the mission (never killed, or restarted and finished):
+# killed robots count with their last snapshot above, whose error can hide the others'.
+finished = [r["robot"] for r in s["robots"] if r["trajectory"] == "trajectory.tum"]
+_, dist_finished = ate(matched("dist", [k for k in finished
+                                        if next(r for r in s["robots"] if r["robot"] == k)["in_global_frame"]]))
+_, cent_finished = ate(matched("cent", finished))
 print("### Resilience: 3 of 8 robots killed mid-mission\n")
 print(f"Command: `{command}` ({wall} s wall). Stop: {s['stop_reason']} at "
       f"{s['stopped_at_s']:.0f} s mission time (mission end {s['mission_end_s']:.0f} s).\n")
@@ -61,4 +77,6 @@ print(f"\nTeam: Dist ATE {fmt(d['ate_m'])} m over {d['robots_in_global_frame']}/
       f"{d['optimizations']} distributed rounds. Notes from the run:\n")
 for n in s.get("notes", []):
     print(f"- {n}")
+print(f"\nThe {len(finished)} robots that finished ({', '.join(map(str, finished))}), each system "
+      f"aligned over them alone: Dist ATE {fmt(dist_finished)} m, Cent ATE {fmt(cent_finished)} m.")
 print("\n![resilience ATE over time](experiments/resilience_ate.png)\n")
