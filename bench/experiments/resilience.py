@@ -54,9 +54,9 @@ def ate(pairs):
 rmse, _ = ate(matched("dist", [r["robot"] for r in s["robots"] if r["in_global_frame"]]))
 # The robots whose last process finished the mission (never killed, or restarted and finished):
 # killed robots count with their last snapshot above, whose error can hide the others'.
-finished = [r["robot"] for r in s["robots"] if r["trajectory"] == "trajectory.tum"]
-_, dist_finished = ate(matched("dist", [k for k in finished
-                                        if next(r for r in s["robots"] if r["robot"] == k)["in_global_frame"]]))
+finishers = [r for r in s["robots"] if r["trajectory"] == "trajectory.tum"]
+finished = [r["robot"] for r in finishers]
+_, dist_finished = ate(matched("dist", [r["robot"] for r in finishers if r["in_global_frame"]]))
 _, cent_finished = ate(matched("cent", finished))
 print("### Resilience: 3 of 8 robots killed mid-mission\n")
 print(f"Command: `{command}` ({wall} s wall). Stop: {s['stop_reason']} at "

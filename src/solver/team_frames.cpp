@@ -272,8 +272,8 @@ Result<TeamFrames> AlignTeamFrames(const TeamFrameInput& in, const RobustInitOpt
     auto it = accepted.find(robot.robot);
     if (it == accepted.end()) continue;
     const Estimate& e = it->second;
-    robot = {robot.robot, e.candidates,   e.average.inliers.size(), true,
-             e.support,   e.acceptance, e.support_robots,           e.inlier_loops};
+    robot = {robot.robot, e.candidates, e.average.inliers.size(), true, e.support,
+             e.acceptance, e.support_robots, e.inlier_loops};
     out.num_rejected_candidates += e.candidates - e.average.inliers.size();
   }
   for (RobotId r : pending)
