@@ -48,6 +48,13 @@ Result<eval::AteResult> CentralAte(const CentralSolve& s, const eval::TeamTrajec
   return eval::ComputeAte(est, gt, o);
 }
 
+std::map<GlobalPoseId, int64_t> PoseTimes(const eval::TeamTrajectory& ground_truth) {
+  std::map<GlobalPoseId, int64_t> out;
+  for (const auto& [robot, samples] : ground_truth.robots)
+    for (const eval::TrajectorySample& s : samples) out[GlobalPoseId(robot, s.id)] = s.t_ns;
+  return out;
+}
+
 Result<std::vector<double>> ReadDetectionTimes(const std::string& csv, const PoseGraph& mission) {
   std::ifstream in(csv);
   if (!in) return NotFound("cannot open " + csv);

@@ -35,6 +35,9 @@ Result<CentralSolve> SolveCentral(const PoseGraph& graph, const SolverOptions& o
 Result<eval::AteResult> CentralAte(const CentralSolve& solve, const eval::TeamTrajectory& ground_truth,
                                    const std::map<GlobalPoseId, int64_t>* pose_times);
 
+// The timestamp of each ground-truth pose, by pose id (pose-graph missions).
+std::map<GlobalPoseId, int64_t> PoseTimes(const eval::TeamTrajectory& ground_truth);
+
 // Reads the detection times of DIR/loop_closures.csv (chorus simulate) for `mission`'s
 // measurements; errors name file:line.
 Result<std::vector<double>> ReadDetectionTimes(const std::string& csv, const PoseGraph& mission);

@@ -84,9 +84,7 @@ Result<json> EvaluateCentAtBase(const ExperimentOptions& o, const std::string& m
 
   auto det = ReadDetectionTimes((fs::path(mission_dir) / "loop_closures.csv").string(), mission);
   if (!det.ok()) return det.status();
-  std::map<GlobalPoseId, int64_t> pose_t;
-  for (const auto& [robot, samples] : gt.robots)
-    for (const eval::TrajectorySample& s : samples) pose_t[GlobalPoseId(robot, s.id)] = s.t_ns;
+  const std::map<GlobalPoseId, int64_t> pose_t = PoseTimes(gt);
   const PoseGraph prefix = ReachedPrefix(mission, pose_t, *det, reach);
   const size_t loops = prefix.NumLoopClosures();
   block["poses"] = prefix.poses.size();

@@ -357,9 +357,7 @@ Result<eval::RunReport> EvaluateRun(const ExperimentOptions& o, const TeamLayout
     if (!L.keyframes && !mission.poses.empty() && o.cent_solves > 1) {
       auto det = ReadDetectionTimes(P(L.mission_dir, "loop_closures.csv"), mission);
       if (!det.ok()) return det.status();
-      std::map<GlobalPoseId, int64_t> pose_t;
-      for (const auto& [robot, samples_r] : gt->robots)
-        for (const eval::TrajectorySample& s : samples_r) pose_t[GlobalPoseId(robot, s.id)] = s.t_ns;
+      const std::map<GlobalPoseId, int64_t> pose_t = PoseTimes(*gt);
       for (int i = 1; i < o.cent_solves; ++i) {
         const double t = L.mission_end_s * i / (o.cent_solves - 1);
         std::map<RobotId, double> until;  // the mission graph as far as it was known at t
@@ -391,10 +389,7 @@ Result<eval::RunReport> EvaluateRun(const ExperimentOptions& o, const TeamLayout
       // (pose-graph missions) or the coarse nodes' (keyframe missions), as Dist's have, so that
       // evo associates them by time.
       PoseGraph stamped = c->result.graph;
-      std::map<GlobalPoseId, int64_t> stamps = coarse_times;
-      if (!L.keyframes)
-        for (const auto& [robot, samples_r] : gt->robots)
-          for (const eval::TrajectorySample& s : samples_r) stamps[GlobalPoseId(robot, s.id)] = s.t_ns;
+      const std::map<GlobalPoseId, int64_t> stamps = L.keyframes ? coarse_times : PoseTimes(*gt);
       for (auto& [id, node] : stamped.poses) {
         auto t = stamps.find(id);
         if (node.t_ns == kNoTimestamp && t != stamps.end()) node.t_ns = t->second;
