@@ -139,8 +139,11 @@ struct BackendOptions {
   // holds them, whichever robot owns them; their weights stay in the round (the owner decides
   // them in rounds with both robots), and one the owner rejected stays out. With 2 or more of
   // them a cluster without robot 0 takes its gauge from the held poses (the prior on its first
-  // pose only regularizes). Off: they wait for a round with both robots.
-  bool fixed_non_members = false;
+  // pose only regularizes). Off: they wait for a round with both robots, and a robot alone
+  // re-solves its trajectory from its odometry and own loop closures only, dropping what the
+  // team's loop closures corrected (hybrid Distance seed 1: a robot out of range for its last
+  // 300 s ended 16 m off, its own shape 3.7 m; docs/benchmarks/experiments.md, stop 23).
+  bool fixed_non_members = true;
   // Restart rounds: a leader whose round includes robot 0 and every robot it knows to be in the
   // global frame starts it from the stage 1 estimate (each member's frame applied to its
   // odometry, its drift gate decided afresh against that) when at least this long passed since
