@@ -141,8 +141,8 @@ struct BackendOptions {
   // them a cluster without robot 0 takes its gauge from the held poses (the prior on its first
   // pose only regularizes). Off: they wait for a round with both robots, and a robot alone
   // re-solves its trajectory from its odometry and own loop closures only, dropping what the
-  // team's loop closures corrected (hybrid Distance seed 1: a robot out of range for its last
-  // 300 s ended 16 m off, its own shape 3.7 m; docs/benchmarks/experiments.md, stop 23).
+  // team's loop closures corrected (hybrid Distance seed 1: a robot whose last rounds were
+  // alone ended 16 m off, its own shape 3.7 m; docs/benchmarks/experiments.md, stop 23).
   bool fixed_non_members = true;
   // Restart rounds: a leader whose round includes robot 0 and every robot it knows to be in the
   // global frame starts it from the stage 1 estimate (each member's frame applied to its
