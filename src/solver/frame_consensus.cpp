@@ -46,8 +46,9 @@ bool Agree(const ConsensusCandidate& k, const Own& k_own, const ConsensusCandida
            const Own& j_own, const FrameDriftModel& drift) {
   const double place = (j_own.world - k_own.world).norm();
   const double ds = std::abs(j.path_length_m - k.path_length_m) + place;
+  const double lever = (j.T_local_mine.t - k.T_local_mine.t).norm();
   const Eigen::Vector3d a = k.T_world_local.q * j.T_local_mine.t + k.T_world_local.t;
-  if ((a - j_own.world).norm() > 3.0 * drift.SigmaTranslation(ds, ds)) return false;
+  if ((a - j_own.world).norm() > 3.0 * drift.SigmaTranslation(ds, lever)) return false;
   const double half = 1.5 * drift.SigmaRotation(ds);  // half the 3-sigma angle
   if (half >= 0.5 * M_PI) return true;
   return std::abs(k_own.q.dot(j_own.q)) >= std::cos(half);

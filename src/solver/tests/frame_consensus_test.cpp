@@ -129,7 +129,7 @@ TEST(FrameConsensus, DriftGateSeparatesConsistentFromWrongLoopClosures) {
 
 // The agreement test against its definition (k's frame and j's frame applied to j's own pose,
 // within 3 sigma of the drift over the path between the two poses plus the distance between the
-// places), over random pairs that agree and disagree by small and large margins.
+// places, with the distance between the two own poses as the lever), over random pairs that agree and disagree by small and large margins.
 TEST(FrameConsensus, CandidatesAgreeIsItsDefinition) {
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -148,13 +148,37 @@ TEST(FrameConsensus, CandidatesAgreeIsItsDefinition) {
       const double place = (b.t - (k.T_world_local * k.T_local_mine).t).norm();
       const double ds = std::abs(j.path_length_m - k.path_length_m) + place;
       const bool expected =
-          (a.t - b.t).norm() <= 3.0 * drift.SigmaTranslation(ds, ds) &&
+          (a.t - b.t).norm() <=
+              3.0 * drift.SigmaTranslation(ds, (j.T_local_mine.t - k.T_local_mine.t).norm()) &&
           Eigen::AngleAxisd(a.q.inverse() * b.q).angle() <= 3.0 * drift.SigmaRotation(ds);
       ASSERT_EQ(CandidatesAgree(k, j, drift), expected) << k.pose_index << ", " << j.pose_index;
       ++(expected ? agree : disagree);
     }
   EXPECT_GT(agree, 5000u);
   EXPECT_GT(disagree, 5000u);
+}
+
+// A robot that drove 600 m and came back to 100 m from where it met the team: a frame that is
+// right up to drift (15 m and 3 degrees off, about the simulated odometry's 99th percentile over
+// that path) agrees, and a look-alike place's frame 150 m off does not (3 sigma there is about
+// 100 m). With the path as the lever (the rule before) it was about 400 m, and both agreed.
+TEST(FrameConsensus, FarAlongThePathNearInPlaceTheLeverIsTheDistance) {
+  const FrameDriftModel drift;
+  const Pose3 truth = Pose3::FromXYYaw(10.0, 20.0, 0.5);
+  const Pose3 here = Pose3::FromXYYaw(0.0, 0.0, 0.0), there = Pose3::FromXYYaw(100.0, 0.0, 0.0);
+  const ConsensusCandidate k{truth, here, 0.0, 0};
+  const ConsensusCandidate drifted{Pose3::FromXYYaw(0.0, 15.0, 0.0) * truth *
+                                       Pose3::FromXYYaw(0.0, 0.0, 3.0 * M_PI / 180.0),
+                                   there, 600.0, 300};
+  const ConsensusCandidate look_alike{Pose3::FromXYYaw(150.0, 0.0, 0.0) * truth, there, 600.0,
+                                      300};
+  EXPECT_TRUE(CandidatesAgree(k, drifted, drift));
+  EXPECT_TRUE(CandidatesAgree(drifted, k, drift));
+  EXPECT_FALSE(CandidatesAgree(k, look_alike, drift));
+  EXPECT_FALSE(CandidatesAgree(look_alike, k, drift));
+  // The old tolerance, for the record of what changed: 3 sigma with the path as the lever.
+  const double ds = 600.0 + 100.0;
+  EXPECT_GT(3.0 * drift.SigmaTranslation(ds, ds), 150.0 + 100.0);
 }
 
 // More candidates than kMaxFrameSeeds: 600 true ones along 200 m and 400 outliers scattered over
