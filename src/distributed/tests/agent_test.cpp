@@ -46,6 +46,12 @@ double MaxPositionError(const PoseGraph& a, const PoseGraph& b) {
   return e;
 }
 
+// The fixture's odometry turns by 0.01 rad (1 sigma) at every 1 m step, a random walk of 0.095
+// rad over 90 m: far more than the default drift model (0.029 rad at 90 m). Tests that compare
+// the drift-gated distributed GNC with the centralized one give the back-end a model that
+// covers it (3 sigma at 90 m: 0.28 rad).
+void FixtureDrift(BackendOptions* o) { o->frame_init.rotation_drift_rad_per_m = 8e-4; }
+
 SolverOptions CentralOptions(RobustKernel robust) {
   SolverOptions o;
   o.init = InitMethod::kGraph;
@@ -77,6 +83,7 @@ TEST(Agent, LeastSquaresMatchesCentralized) {
 TEST(Agent, RobustMatchesCentralizedGnc) {
   const auto tp = testing::MakeTeamProblem(3, 1.5, 0.4, 2);
   BackendOptions options;
+  FixtureDrift(&options);
   Team team = MakeTeam(tp.graph, options, false);
   InMemoryDriver driver(team.ptrs());
   driver.RunUntilQuiet(120.0);
@@ -156,6 +163,7 @@ TEST(Agent, FromOdometryFramesMatchesCentralizedRobustInit) {
 TEST(Agent, LostMemberEndsRoundAndRejoins) {
   const auto tp = testing::MakeTeamProblem(3, 1.5, 0.3, 4);
   BackendOptions options;
+  FixtureDrift(&options);
   options.peer_timeout_s = 2.0;
   Team team = MakeTeam(tp.graph, options, false);
   InMemoryDriver driver(team.ptrs(), {0.05, 0.02, true});

@@ -176,9 +176,12 @@ TEST(FrameConsensus, FarAlongThePathNearInPlaceTheLeverIsTheDistance) {
   EXPECT_TRUE(CandidatesAgree(drifted, k, drift));
   EXPECT_FALSE(CandidatesAgree(k, look_alike, drift));
   EXPECT_FALSE(CandidatesAgree(look_alike, k, drift));
-  // The old tolerance, for the record of what changed: 3 sigma with the path as the lever.
+  // The old tolerance, for the record of what changed: 3 sigma with the path as the lever and
+  // the old rotation drift (2e-4 rad/m) held both.
+  FrameDriftModel old;
+  old.rotation_drift_rad_per_m = 2e-4;
   const double ds = 600.0 + 100.0;
-  EXPECT_GT(3.0 * drift.SigmaTranslation(ds, ds), 150.0 + 100.0);
+  EXPECT_GT(3.0 * old.SigmaTranslation(ds, ds), 150.0 + 100.0);
 }
 
 // More candidates than kMaxFrameSeeds: 600 true ones along 200 m and 400 outliers scattered over

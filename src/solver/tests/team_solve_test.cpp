@@ -22,7 +22,7 @@ struct DriftingTeam {
   TeamFrameInput in;
   std::map<GlobalPoseId, Pose3> world;
   static constexpr int kPoses = 300;
-  // Extra turn of each robot's odometry, rad per metre (the drift model: 2e-4).
+  // Extra turn of each robot's odometry, rad per metre (the drift model: 1e-4).
   const std::map<uint32_t, double> kDrift = {{0, 1.5e-4}, {1, -2e-4}, {2, 1e-4}};
 
   DriftingTeam() {

@@ -28,7 +28,7 @@ struct FrameDriftModel {
   double translation_floor_m = 0.5;
   double translation_drift = 0.02;
   double rotation_floor_rad = 0.02;
-  double rotation_drift_rad_per_m = 2e-4;
+  double rotation_drift_rad_per_m = 1e-4;  // why: distributed::FrameInitOptions
 
   double SigmaRotation(double s) const { return rotation_floor_rad + rotation_drift_rad_per_m * s; }
   // `lever`: the distance over which a rotation error of SigmaRotation(s) moves the position.

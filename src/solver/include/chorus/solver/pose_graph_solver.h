@@ -157,7 +157,7 @@ struct RobustInitOptions {
   double translation_floor_m = 0.5;
   double translation_drift = 0.02;
   double rotation_floor_rad = 0.02;
-  double rotation_drift_rad_per_m = 2e-4;
+  double rotation_drift_rad_per_m = 1e-4;  // why: distributed::FrameInitOptions
   // Every loop closure is tested against the initial estimate with the same drift model (for
   // intra-robot ones s is the path length between the two poses); those beyond this chi-square
   // probability (6 dof) start GNC with weight 0 (GNC may take them back). These, or candidates
