@@ -94,17 +94,11 @@ struct FrameInitOptions {
   // kConsensus uses the same model with s the path length between the two poses compared and
   // the distance between them as the lever, and accepts a pair within 3 sigma in both
   // translation and rotation.
-  // rotation_drift_rad_per_m: 1e-4 (5.7 degrees per km; 3 sigma 17 plus the floor), was 2e-4. The simulated
-  // odometry's 99th percentile rotation error is 0.06 rad over 100-200 m of path and 0.12-0.16
-  // rad over 800-2000 m, inside 3 sigma either way; at 2e-4 the frames of look-alike places
-  // agreed with each other up to 38 degrees apart over a long path. Robust initialization of
-  // the simulated paper-size missions' whole graphs (9), robots placed more than 20 m off: 5 of
-  // 56, against 9 at 2e-4 and 14 with the path as the lever; on the real Kimera tunnels graph
-  // its GNC ends at a TLS objective of 29219 against 29351 at 2e-4 (5e-5: 29580, too tight).
-  double translation_floor_m = 0.5;
-  double translation_drift = 0.02;
-  double rotation_floor_rad = 0.02;
-  double rotation_drift_rad_per_m = 1e-4;
+  // The defaults are FrameDriftModel's (frame_candidate.h says where they come from).
+  double translation_floor_m = FrameDriftModel{}.translation_floor_m;
+  double translation_drift = FrameDriftModel{}.translation_drift;
+  double rotation_floor_rad = FrameDriftModel{}.rotation_floor_rad;
+  double rotation_drift_rad_per_m = FrameDriftModel{}.rotation_drift_rad_per_m;
 
   bool IsValid(std::string* why) const;
 };

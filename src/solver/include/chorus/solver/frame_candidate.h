@@ -24,11 +24,19 @@ enum class FrameAlignment {
 // behind it:
 //   sigma_r = rotation_floor_rad + rotation_drift_rad_per_m * s,
 //   sigma_t = translation_floor_m + translation_drift * s + |t_local_mine| * sigma_r.
+// These defaults are also those of RobustInitOptions and distributed::FrameInitOptions.
+// rotation_drift_rad_per_m is 1e-4 (5.7 degrees per km; 3 sigma 17 plus the floor), was 2e-4.
+// The simulated odometry's 99th percentile rotation error is 0.06 rad over 100-200 m of path and
+// 0.12-0.16 rad over 800-2000 m, inside 3 sigma either way; at 2e-4 the frames of look-alike
+// places agreed with each other up to 38 degrees apart over a long path. Robust initialization
+// of the simulated paper-size missions' whole graphs (9): 5 of 56 robots placed more than 20 m
+// off, against 9 at 2e-4 and 14 with the path as the agreement test's lever. On the real Kimera
+// tunnels graph GNC ends at a TLS objective of 29219, against 29351 at 2e-4 (5e-5: 29580).
 struct FrameDriftModel {
   double translation_floor_m = 0.5;
   double translation_drift = 0.02;
   double rotation_floor_rad = 0.02;
-  double rotation_drift_rad_per_m = 1e-4;  // why: distributed::FrameInitOptions
+  double rotation_drift_rad_per_m = 1e-4;
 
   double SigmaRotation(double s) const { return rotation_floor_rad + rotation_drift_rad_per_m * s; }
   // `lever`: the distance over which a rotation error of SigmaRotation(s) moves the position.

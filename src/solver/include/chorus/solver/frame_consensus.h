@@ -65,10 +65,10 @@ size_t IndependentCount(const std::vector<size_t>& set,
 // distance between the two places (for the neighbours' own drift). The rotation error of a frame
 // moves j's pose by that angle times the distance between the two own poses (in the robot's
 // odometry frame), so that distance is the translation test's lever, not the path. With the path
-// as the lever the tolerance grew with its square (3 sigma: 20 m at 100 m of path, 210 m at 500 m,
-// where the simulated odometry's 99th percentile error is 19 m) and candidates at far-apart places
-// agreed with almost any frame: look-alike places of different aliasing groups agreed 33 % of the
-// time, against 6 % with the distance (simulated tunnels, robot 3 of seed 3).
+// as the lever the tolerance grew with its square (3 sigma: 20 m at 100 m of path, 210 m at 500 m;
+// the simulated odometry's 99th percentile error is 19 m over 400-800 m) and candidates at
+// far-apart places agreed with almost any frame: look-alike places of different aliasing groups
+// agreed 33 % of the time, against 2.4 % now (simulated tunnels, robot 3 of seed 3).
 bool CandidatesAgree(const ConsensusCandidate& k, const ConsensusCandidate& j,
                      const FrameDriftModel& drift);
 

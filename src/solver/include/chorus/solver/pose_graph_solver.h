@@ -154,10 +154,11 @@ struct RobustInitOptions {
   double single_revisit_max_competitor_ratio = 0.25;
   // Inlier bound of the averaging as a chi-square probability (6 dof).
   double noise_bound_probability = 0.99;
-  double translation_floor_m = 0.5;
-  double translation_drift = 0.02;
-  double rotation_floor_rad = 0.02;
-  double rotation_drift_rad_per_m = 1e-4;  // why: distributed::FrameInitOptions
+  // The drift model (FrameDriftModel's defaults, frame_candidate.h).
+  double translation_floor_m = FrameDriftModel{}.translation_floor_m;
+  double translation_drift = FrameDriftModel{}.translation_drift;
+  double rotation_floor_rad = FrameDriftModel{}.rotation_floor_rad;
+  double rotation_drift_rad_per_m = FrameDriftModel{}.rotation_drift_rad_per_m;
   // Every loop closure is tested against the initial estimate with the same drift model (for
   // intra-robot ones s is the path length between the two poses); those beyond this chi-square
   // probability (6 dof) start GNC with weight 0 (GNC may take them back). These, or candidates
