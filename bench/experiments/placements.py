@@ -3,17 +3,18 @@
 
 Each run folder's final union graph (RUN/graph.g2o, written by `chorus run`) is cut to the first
 fraction f of every robot's poses (and the loop closures among the poses kept), the way the team
-saw it partway through the mission. `chorus optimize --init-only` then places the robots with the
-robust initialization (the rules stage 1 uses). A robot placed in the global frame counts as
-wrong when its initial estimate is more than 20 m RMS off both the ground truth and its own
-odometry with the true frame (RUN/mission/gt, RUN/mission/odometry: the second leaves out the
-drift of the robots it was aligned to).
+saw it partway through the mission. `chorus optimize --init-only --json` then places the robots
+with the robust initialization (the rules stage 1 uses) and says which it placed. A robot
+placed in the global frame counts as wrong when its initial estimate is more than 20 m RMS off
+both the ground truth and its own odometry with the true frame (RUN/mission/gt,
+RUN/mission/odometry: the second leaves out the drift of the robots it was aligned to).
 
 Usage: bench/experiments/placements.py [--chorus BIN] [--fractions 0.3,0.5,...] RUN...
 Prints one line per fraction (robots placed, wrong by > 20 m and > 60 m, left out) and, with
 --detail FILE, one line per run and fraction into FILE.
 """
 import argparse
+import json
 import os
 import re
 import subprocess
@@ -92,17 +93,17 @@ def main():
                 cut = os.path.join(tmp, "cut.g2o")
                 tum = os.path.join(tmp, f"tum-{f}")
                 cut_graph(os.path.join(run, "graph.g2o"), f, cut)
-                p = subprocess.run([a.chorus, "--log-level", "debug", "optimize", cut,
-                                    "--init-only", "-o", os.path.join(tmp, "init.g2o"),
-                                    "--tum-dir", tum], capture_output=True, text=True)
+                js = os.path.join(tmp, "init.json")
+                p = subprocess.run([a.chorus, "optimize", cut, "--init-only",
+                                    "-o", os.path.join(tmp, "init.g2o"), "--tum-dir", tum,
+                                    "--json", js], capture_output=True, text=True)
                 if p.returncode != 0:
                     sys.exit(f"placements: {run} at f={f}: chorus optimize failed: "
                              f"{p.stderr.strip().splitlines()[-1:]}")
-                m = re.search(r"robust init: (.*?); \d+ loop closures outside", p.stderr)
-                if not m:
-                    sys.exit(f"placements: {run} at f={f}: no 'robust init:' line in the log")
-                placed = {int(r): int(ind) for r, ind in
-                          re.findall(r"robot (\d+): \d+/\d+ \((\d+) independent\)", m.group(1))}
+                with open(js) as jf:
+                    frames = json.load(jf)["frames"]
+                placed = {fr["robot"]: fr["independent"] for fr in frames
+                          if fr["aligned"] and not fr["reference"]}
                 words = []
                 for r in sorted(placed):
                     est = positions(os.path.join(tum, f"robot{r}.tum"))

@@ -143,11 +143,14 @@ std::string SolverSummary::BriefReport() const {
 }
 
 Status InitializePoses(PoseGraph* graph, InitMethod method,
-                       const RobustInitOptions& robust_init) {
+                       const RobustInitOptions& robust_init, std::vector<TeamFrameRobot>* frames) {
+  if (frames) frames->clear();
   switch (method) {
     case InitMethod::kRobust:
       if (graph->Robots().size() > 1) {
-        CHORUS_RETURN_IF_ERROR(solver_internal::RobustInitialize(graph, robust_init));
+        solver_internal::RobustInitReport report;
+        CHORUS_RETURN_IF_ERROR(solver_internal::RobustInitialize(graph, robust_init, &report));
+        if (frames) *frames = std::move(report.robots);
         break;
       }
       [[fallthrough]];

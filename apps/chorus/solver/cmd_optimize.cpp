@@ -9,6 +9,7 @@
 #include "chorus/graph/io.h"
 #include "chorus/graph/trajectory.h"
 #include "chorus/solver/pose_graph_solver.h"
+#include "chorus/solver/team_frames.h"
 #include "command.h"
 
 namespace chorus::app {
@@ -63,6 +64,41 @@ nlohmann::json SummaryJson(const Args& a, const SolveResult& r) {
   return j;
 }
 
+// --init-only --json: how the initialization placed each robot (robust init on several robots).
+nlohmann::json InitJson(const Args& a, const PoseGraph& g, const std::vector<TeamFrameRobot>& frames) {
+  nlohmann::json j;
+  j["graph"] = a.graph;
+  j["init"] = a.init;
+  j["poses"] = g.poses.size();
+  j["edges"] = g.measurements.size();
+  j["robots"] = g.Robots().size();
+  nlohmann::json rows = nlohmann::json::array();
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const TeamFrameRobot& r = frames[i];
+    nlohmann::json support = nlohmann::json::array();
+    for (RobotId s : r.support_robots) support.push_back(s.value());
+    rows.push_back({{"robot", r.robot.value()},
+                    {"reference", i == 0},
+                    {"aligned", r.aligned},
+                    {"candidates", r.candidates},
+                    {"inliers", r.inliers},
+                    {"independent", r.independent},
+                    {"acceptance", i == 0 ? "reference" : ToString(r.acceptance)},
+                    {"support_robots", support}});
+  }
+  // Empty unless --init robust on a graph of several robots.
+  j["frames"] = rows;
+  return j;
+}
+
+Status WriteJson(const std::string& path, const nlohmann::json& j) {
+  std::ofstream f(path);
+  if (!f) return IoError("cannot open " + path + " for writing");
+  f << j.dump(2) << "\n";
+  if (!f) return IoError("write to " + path + " failed");
+  return Status::Ok();
+}
+
 void PrintTable(const SolveResult& r) {
   const SolverSummary& s = r.summary;
   std::cout << std::left << std::setw(22) << "poses" << s.num_poses << "\n"
@@ -96,12 +132,6 @@ Status WriteOutputs(const Args& a, const SolveResult& r) {
       CHORUS_RETURN_IF_ERROR(WriteTum(TrajectoryOf(out, robot), path));
     }
   }
-  if (!a.json.empty()) {
-    std::ofstream f(a.json);
-    if (!f) return IoError("cannot open " + a.json + " for writing");
-    f << SummaryJson(a, r).dump(2) << "\n";
-    if (!f) return IoError("write to " + a.json + " failed");
-  }
   return Status::Ok();
 }
 
@@ -134,7 +164,8 @@ std::function<int()> Setup(CLI::App& sub) {
                "robust init: refine the robots' frames by a robust solve of the loop closures "
                "and the odometry between their endpoints (the distributed stage 1's team_solve)");
   sub.add_flag("--init-only", a->init_only,
-               "write the initial guess (--init) to -o / --tum-dir and stop (no solve, no JSON)");
+               "write the initial guess (--init) to -o / --tum-dir and stop (no solve); --json "
+               "then says how each robot was placed (robust init: frames)");
   return [a]() -> int {
     SolverOptions o;
     if (!FromString(a->robust, &o.robust))
@@ -155,18 +186,24 @@ std::function<int()> Setup(CLI::App& sub) {
     auto graph = ReadPoseGraph(a->graph);
     if (!graph.ok()) return Fail("optimize", graph.status().ToString());
     if (a->init_only) {
-      if (!a->json.empty()) return Fail("optimize", "--init-only writes no --json summary");
       SolveResult init;
       init.graph = *graph;
-      if (Status st = InitializePoses(&init.graph, o.init, o.robust_init); !st.ok())
+      std::vector<TeamFrameRobot> frames;
+      if (Status st = InitializePoses(&init.graph, o.init, o.robust_init, &frames); !st.ok())
         return Fail("optimize", a->graph + ": initialization: " + st.ToString());
       if (Status st = WriteOutputs(*a, init); !st.ok()) return Fail("optimize", st.ToString());
+      if (!a->json.empty())
+        if (Status st = WriteJson(a->json, InitJson(*a, init.graph, frames)); !st.ok())
+          return Fail("optimize", st.ToString());
       return 0;
     }
     auto result = SolvePoseGraph(*graph, o);
     if (!result.ok()) return Fail("optimize", a->graph + ": " + result.status().ToString());
     PrintTable(*result);
     if (Status st = WriteOutputs(*a, *result); !st.ok()) return Fail("optimize", st.ToString());
+    if (!a->json.empty())
+      if (Status st = WriteJson(a->json, SummaryJson(*a, *result)); !st.ok())
+        return Fail("optimize", st.ToString());
     return 0;
   };
 }

@@ -53,6 +53,36 @@ TEST(OptimizeCli, WritesTheSolvedGraphJsonAndTrajectories) {
   EXPECT_NE(text.find("inliers"), std::string::npos);
 }
 
+// --init-only writes the initial guess and, with --json, how it placed the robots (none to place
+// with one robot: the frames list is empty) instead of a solve summary.
+TEST(OptimizeCli, InitOnlyWritesTheGuessAndItsFramesJson) {
+  const auto chorus = testing::BinDir() / "chorus";
+  if (!std::filesystem::exists(chorus)) GTEST_SKIP() << "chorus binary not built: " << chorus;
+  const auto dir = testing::MakeTempDir("optimize-cli-init");
+  std::mt19937_64 rng(7);
+  testing::SyntheticOptions so;
+  so.sigma_t = 0.02;
+  so.sigma_r = 0.01;
+  testing::SyntheticGraph s = testing::MakeSyntheticGraph(rng, so);
+  const std::string in = (dir / "in.g2o").string(), out = (dir / "init.g2o").string();
+  ASSERT_TRUE(WriteG2o(s.graph, in).ok());
+  const std::string cmd = chorus.string() + " optimize " + in + " --init-only -o " + out +
+                          " --json " + (dir / "init.json").string();
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  auto guess = ReadG2o(out);
+  ASSERT_TRUE(guess.ok()) << guess.status().ToString();
+  EXPECT_EQ(guess->poses.size(), s.graph.poses.size());
+  std::ifstream jf(dir / "init.json");
+  nlohmann::json j;
+  jf >> j;
+  EXPECT_EQ(j["init"].get<std::string>(), "robust");
+  EXPECT_EQ(j["poses"].get<size_t>(), s.graph.poses.size());
+  EXPECT_EQ(j["robots"].get<size_t>(), 1u);
+  ASSERT_TRUE(j["frames"].is_array());
+  EXPECT_TRUE(j["frames"].empty());
+  EXPECT_FALSE(j.contains("final_cost")) << "no solve ran";
+}
+
 TEST(OptimizeCli, BadArgumentsFailWithAReason) {
   const auto chorus = testing::BinDir() / "chorus";
   if (!std::filesystem::exists(chorus)) GTEST_SKIP() << "chorus binary not built: " << chorus;

@@ -289,7 +289,16 @@ TEST(TeamSolve, RobustInitializationWithSolveFramesUsesThem) {
   for (const Measurement& m : team.in.loops) graph.measurements.push_back(m);
   RobustInitOptions o;
   PoseGraph plain = graph, solved = graph;
-  ASSERT_TRUE(InitializePoses(&plain, InitMethod::kRobust, o).ok());
+  std::vector<TeamFrameRobot> frames;
+  ASSERT_TRUE(InitializePoses(&plain, InitMethod::kRobust, o, &frames).ok());
+  // How each robot was placed, the reference first.
+  ASSERT_EQ(frames.size(), 3u);
+  EXPECT_EQ(frames[0].robot, team.r0);
+  for (size_t i = 1; i < frames.size(); ++i) {
+    EXPECT_TRUE(frames[i].aligned) << frames[i].robot.value();
+    EXPECT_GT(frames[i].inliers, 0u) << frames[i].robot.value();
+    EXPECT_LE(frames[i].inliers, frames[i].candidates) << frames[i].robot.value();
+  }
   o.solve_frames = true;
   ASSERT_TRUE(InitializePoses(&solved, InitMethod::kRobust, o).ok());
   auto ate = [&](const PoseGraph& g) {

@@ -247,9 +247,14 @@ double NoiseBoundChi2(const GncOptions& options, bool planar);
 // or a failed initialization; a solve that stops early is not an error (see stop_reason).
 Result<SolveResult> SolvePoseGraph(const PoseGraph& graph, const SolverOptions& options = {});
 
+struct TeamFrameRobot;  // team_frames.h
+
 // Initializes the poses of `graph` in place by `method` (kGraph leaves them; planar graphs are
-// projected to the plane in every case).
+// projected to the plane in every case). With kRobust on a graph of several robots, `frames`
+// (when given) receives how each robot was placed, the reference first (TeamFrames::robots);
+// otherwise it is left empty.
 Status InitializePoses(PoseGraph* graph, InitMethod method,
-                       const RobustInitOptions& robust_init = {});
+                       const RobustInitOptions& robust_init = {},
+                       std::vector<TeamFrameRobot>* frames = nullptr);
 
 }  // namespace chorus
