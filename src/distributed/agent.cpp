@@ -228,6 +228,14 @@ void Agent::Tick(double now_s) {
       s.TryFrameInit();
   }
   s.CheckRoundTimeouts(now_s);
+  // A moved restart start asks for a round (a changed version) once one may be a restart round,
+  // and again every restart period until one has started from it.
+  if (s.role == Role::kIdle && s.RestartWanted(now_s) &&
+      now_s - s.last_restart_ask_s >= s.options.restart_period_s) {
+    ++s.graph_version;
+    ++s.restart_asks;
+    s.last_restart_ask_s = now_s;
+  }
   if (s.role == Role::kIdle) s.MaybePropose(now_s);
   s.compute_s += t.ElapsedSeconds();
 }
@@ -257,6 +265,7 @@ const PoseGraph& Agent::graph() const {
 }
 bool Agent::in_round() const { return impl_->role == Role::kMember; }
 bool Agent::in_restart_round() const { return in_round() && impl_->round.from_initial; }
+bool Agent::awaits_restart_round(double now_s) const { return impl_->RestartPending(now_s); }
 const std::vector<RoundSummary>& Agent::led_rounds() const { return impl_->led; }
 double Agent::compute_s() const { return impl_->compute_s; }
 uint64_t Agent::dropped_messages() const { return impl_->dropped; }

@@ -52,6 +52,7 @@ struct Round {
   std::vector<double> replaced_weights;
   std::map<EdgeKey, bool> replaced_gate;
   std::optional<Pose3> replaced_anchor;
+  uint64_t restart_moves_at_start = 0;  // Impl::restart_moves when the restart round began
 };
 
 struct Agent::Impl {
@@ -123,6 +124,16 @@ struct Agent::Impl {
   // solve does not count: it saw only part of the evidence (a Distance run kept a robot 115 m
   // off on one).
   bool restart_solved = false;
+  // Frame moves since then that wait for a restart round (each moves only its start), and how
+  // many of them the last completed restart round started from. While they differ, the robot
+  // asks for a round once a whole-team round may be a restart round again (RestartWanted).
+  uint64_t restart_moves = 0, restart_moves_solved = 0;
+  double last_restart_joined_s = kNever;  // start of the last restart round it was a member of
+  double last_restart_ask_s = kNever;
+  // Asks since the last move; after kMaxRestartAsks without a restart round the robot stops
+  // asking (the leader may know of a robot this one does not, and never make it a restart).
+  int restart_asks = 0;
+  static constexpr int kMaxRestartAsks = 3;
   // Support of this robot's frame by the last whole-team restart round it completed
   // (agent_team.cpp: CheckSupport): the final weights of its inter-robot loop closures that
   // round solved (its own at the round's end, the others' as their owners send them) and the
@@ -158,6 +169,13 @@ struct Agent::Impl {
   double role_since_s = kNever;
   double last_round_end_s = kNever;
   double last_restart_s = kNever;  // of the last restart round this robot led
+  // Whether a round with `members` could be a restart round (robot 0 in it, and every robot
+  // known to be in the global frame that is reachable or was heard of within a restart period).
+  bool WholeTeam(const std::set<RobotId>& members, double now) const;
+  // A moved restart start waits for a restart round, and this robot's cluster is the whole team;
+  // RestartWanted: and a restart period passed since the last restart round it was in.
+  bool RestartPending(double now) const;
+  bool RestartWanted(double now) const;
   uint64_t round_counter = 0;
   std::map<RobotId, uint64_t> versions_at_last_round;  // members' graph versions
   std::optional<Pose3> anchor_value;  // own first pose after the last round with robot 0

@@ -97,6 +97,28 @@ void Agent::Impl::OnReply(const RoundReplyMsg& m, double now) {
   if (round.accepted.size() + round.declined.size() == round.invited.size() + 1) StartRound(now);
 }
 
+bool Agent::Impl::WholeTeam(const std::set<RobotId>& members, double now) const {
+  if (!members.count(RobotId(0))) return false;
+  for (const auto& [id, peer] : peers)
+    if (peer.has_status && peer.status.in_global_frame && !members.count(id) &&
+        (reachable.count(id) || now - peer.last_seen_s < options.restart_period_s))
+      return false;
+  return true;
+}
+
+bool Agent::Impl::RestartPending(double now) const {
+  if (!restart_solved || restart_moves == restart_moves_solved || options.restart_period_s <= 0.0 ||
+      restart_asks >= kMaxRestartAsks)
+    return false;
+  std::set<RobotId> cluster(reachable.begin(), reachable.end());
+  cluster.insert(self);
+  return WholeTeam(cluster, now);
+}
+
+bool Agent::Impl::RestartWanted(double now) const {
+  return RestartPending(now) && now - last_restart_joined_s >= options.restart_period_s;
+}
+
 void Agent::Impl::StartRound(double now) {
   std::set<RobotId> members = round.accepted;
   RoundStartMsg start;
@@ -107,13 +129,8 @@ void Agent::Impl::StartRound(double now) {
   // ignore the loop closures with the robots outside it. Robots neither reachable nor heard of
   // for a restart period (dead or far away) do not count; a reachable one does, even when its
   // status is late (a leader that computed a whole-team round for 13 s hears it late).
-  bool whole = options.restart_period_s > 0.0 && members.count(RobotId(0)) > 0 &&
-               now - last_restart_s >= options.restart_period_s;
-  for (const auto& [id, peer] : peers)
-    if (whole && peer.has_status && peer.status.in_global_frame && !members.count(id) &&
-        (reachable.count(id) || now - peer.last_seen_s < options.restart_period_s))
-      whole = false;
-  start.from_initial = whole;
+  start.from_initial = options.restart_period_s > 0.0 &&
+                       now - last_restart_s >= options.restart_period_s && WholeTeam(members, now);
   if (start.from_initial) last_restart_s = now;
   for (RobotId r : members)
     if (r != self) Send(r, start);
@@ -131,6 +148,7 @@ void Agent::Impl::StartRound(double now) {
   round.summary.round_id = id;
   round.summary.leader = self;
   round.summary.members.assign(members.begin(), members.end());
+  round.summary.restart = start.from_initial;
   round.summary.start_s = now;
   versions_at_last_round.clear();
   for (RobotId r : members)
@@ -158,6 +176,8 @@ void Agent::Impl::EnterRound(uint64_t id, RobotId leader, const std::set<RobotId
     for (const Measurement& m : graph.measurements) round.replaced_weights.push_back(m.weight);
     round.replaced_gate = gate_decisions;
     round.replaced_anchor = anchor_value;
+    round.restart_moves_at_start = restart_moves;
+    last_restart_joined_s = now;
     PlaceFromOdometry();
     gate_decisions.clear();
     anchor_value.reset();
@@ -364,6 +384,7 @@ void Agent::Impl::EndRound(const CommandMsg* final_command, RoundStopReason reas
     auto owned = round.problem->OwnedInterRobotWeights();
     if (round.from_initial) {
       restart_solved = true;
+      restart_moves_solved = round.restart_moves_at_start;
       ArmSupportCheck(owned, now);
     }
     for (auto& [other, weights] : owned) {

@@ -138,10 +138,14 @@ void Agent::Impl::AlignTeam(double now) {
     // solution, which had the base station's ATE): only the next restart round's start moves.
     // No estimate shows that start, so it follows the evidence exactly, as the base station's
     // robust initialization does (one kept within team_realign_m of an older alignment led
-    // GNC to another minimum); a far move also asks for that round (the changed version).
+    // GNC to another minimum); a far move also asks for that round, once the team may hold one
+    // (Tick: RestartWanted). Asking at once got a round from the current estimate, the same
+    // problem as the last one's (Kimera tunnels: rounds 2-6 of 7 ended at round 1's cost), and
+    // no restart round at all when nothing else changed later.
     T_world_local = T->second;
     if (!far) return;
-    ++graph_version;
+    ++restart_moves;
+    restart_asks = 0;
     Log().info("robot {}: the stage 1 frame moved ({}); the next restart round starts from it",
                self.value(), what);
     return;

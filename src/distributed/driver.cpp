@@ -108,7 +108,8 @@ double InMemoryDriver::RunUntilQuiet(double max_s, double settle_s) {
   return Run(max_s, [&](double t) {
     bool busy = !queue_.empty();
     for (Agent* a : agents_)
-      if (!unresponsive_.count(a->id()) && a->in_round()) busy = true;
+      if (!unresponsive_.count(a->id()) && (a->in_round() || a->awaits_restart_round(t)))
+        busy = true;
     const size_t r = total_rounds();
     if (busy || r != rounds_seen || t == start) {
       quiet_since = t;

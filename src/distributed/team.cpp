@@ -141,7 +141,8 @@ Result<TeamRunResult> RunTeam(const PoseGraph& team, const TeamRunOptions& optio
     }
     for (const Agent& a : agents) driver.SetResponsive(a.id(), !hung.count(a.id()));
     bool busy = outage_ahead;  // the run lasts until every outage is over
-    for (const Agent& a : agents) busy = busy || (a.in_round() && !hung.count(a.id()));
+    for (const Agent& a : agents)
+      busy = busy || (!hung.count(a.id()) && (a.in_round() || a.awaits_restart_round(t)));
     if (busy || out.rounds.size() != rounds_seen || t == start) {
       quiet_since = t;
       rounds_seen = out.rounds.size();

@@ -290,6 +290,65 @@ TEST(TeamFrames, AReAlignmentAfterARestartRoundKeepsTheSolvedEstimate) {
     EXPECT_LT((node.T_world_body.t - solved.pose(id).t).norm(), 1e-9) << id.ToString();
 }
 
+// A far re-alignment soon after a restart round (within its period) waits for the next restart
+// round, which starts from it, and asks for that round once it may come: no round from the
+// current estimate in between (it solved the same problem again), and the team run does not
+// end before it (Kimera tunnels: rounds 2-6 of 7 ended at round 1's cost, and a run ended
+// before the round after the last move).
+TEST(TeamFrames, AFarMoveAfterARestartRoundGetsTheNextRestartRound) {
+  PoseGraph team = CorridorOdometry(1.0);
+  for (const auto& loops : {Loops(0, 1), Loops(1, 2)})
+    for (const Measurement& m : loops) team.measurements.push_back(m);
+  std::vector<Agent> agents;
+  std::unique_ptr<InMemoryDriver> driver;
+  ASSERT_NO_FATAL_FAILURE(RestartTeam(team, &agents, &driver));
+  Agent& zero = agents[0];
+  Agent& two = agents[2];
+  // Up to the end of the first restart round of the whole team.
+  auto restart_ended = [&](double) {
+    return !zero.led_rounds().empty() && zero.led_rounds().back().restart &&
+           zero.led_rounds().back().members.size() == 3u;
+  };
+  driver->Run(120.0, restart_ended);
+  ASSERT_TRUE(restart_ended(driver->now()));
+  ASSERT_TRUE(two.in_global_frame());
+  EXPECT_FALSE(two.awaits_restart_round(driver->now()));
+  const size_t before = zero.led_rounds().size();
+  const Pose3 shifted =
+      Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(10, 0, 0)) * kWorldLocal[2];
+  FrameEvidenceMsg more;
+  more.robot = RobotId(1);
+  for (uint64_t i = 0; i < 60; ++i)
+    for (uint64_t d = 1; d <= 3; ++d) {
+      Measurement m;
+      m.from = GlobalPoseId(1, i);
+      m.to = GlobalPoseId(2, (i + 7 * d) % 30);
+      m.T_from_to =
+          (kWorldLocal[1] * Local(1, i)).Inverse() * shifted * Local(2, m.to.pose.value());
+      m.information = Information();
+      more.loops.push_back(m);
+    }
+  two.Handle({RobotId(1), RobotId(2), more}, driver->now());
+  EXPECT_EQ(two.dropped_messages(), 0u) << two.last_drop_reason();
+  const double restart_end = zero.led_rounds().back().end_s;
+  driver->Run(60.0, [&](double) { return (two.T_world_local().t - shifted.t).norm() < 0.5; });
+  const double moved_at = driver->now();
+  ASSERT_LT((two.T_world_local().t - shifted.t).norm(), 0.5) << "the stage 1 frame moved";
+  ASSERT_LT(moved_at - restart_end, 5.0) << "within the restart period of the last one";
+  EXPECT_TRUE(two.awaits_restart_round(moved_at));
+  driver->RunUntilQuiet(120.0);
+  EXPECT_FALSE(two.awaits_restart_round(driver->now()));
+  size_t restarts = 0, others = 0;
+  for (size_t k = before; k < zero.led_rounds().size(); ++k) {
+    const RoundSummary& r = zero.led_rounds()[k];
+    if (r.start_s < moved_at) continue;
+    ++(r.restart ? restarts : others);
+    EXPECT_EQ(r.members.size(), 3u);
+  }
+  EXPECT_EQ(restarts, 1u);
+  EXPECT_EQ(others, 0u) << "a round from the current estimate solves the last one's problem";
+}
+
 // Robot 2, placed in the global frame by robot 1's evidence, is a member of a restart round
 // led by robot 0, driven here message by message to its end; then robot 1, the owner of robot
 // 2's loop closures, sends their final weights: `kept` of them 1, the others 0.

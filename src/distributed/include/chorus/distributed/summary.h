@@ -12,6 +12,7 @@ struct RoundSummary {
   uint64_t round_id = 0;
   RobotId leader;
   std::vector<RobotId> members;
+  bool restart = false;    // a restart round (BackendOptions::restart_period_s)
   int iterations = 0;      // exchanges of reports and commands
   int gnc_iterations = 0;  // GNC weight updates
   int lm_iterations = 0;   // Levenberg-Marquardt steps (accepted or not)
@@ -25,7 +26,7 @@ struct RoundSummary {
   // each iteration, starting with the initial one.
   std::vector<double> cost_history;
 
-  // "round 3 (leader 0, 8 robots): converged, 42 its (12 GNC), cost 1.2e6 -> 812.4, ..."
+  // "round 3 (leader 0, 8 robots[, restart]): converged, 42 its (12 GNC), cost 1.2e6 -> 812.4, ..."
   std::string BriefReport() const;
 };
 
