@@ -138,14 +138,18 @@ void Agent::Impl::AlignTeam(double now) {
     // solution, which had the base station's ATE): only the next restart round's start moves.
     // No estimate shows that start, so it follows the evidence exactly, as the base station's
     // robust initialization does (one kept within team_realign_m of an older alignment led
-    // GNC to another minimum); a far move also asks for that round, once the team may hold one
-    // (Tick: RestartWanted). Asking at once got a round from the current estimate, the same
-    // problem as the last one's (Kimera tunnels: rounds 2-6 of 7 ended at round 1's cost), and
-    // no restart round at all when nothing else changed later.
+    // GNC to another minimum). A move of more than a tenth of team_realign_m also asks for that
+    // round, once the team may hold one (Tick: RestartWanted): asking at once got a round from
+    // the current estimate, the same problem as the last one's (Kimera tunnels: rounds 2-6 of 7
+    // ended at round 1's cost), and no restart round at all when nothing else changed later;
+    // asking only on far moves left the last restart round on frames a smaller move changed
+    // (Kimera: 519 loop closures kept against the centralized 527).
     T_world_local = T->second;
+    if (moved > 0.1 * options.frame_init.team_realign_m) {
+      ++restart_moves;
+      restart_asks = 0;
+    }
     if (!far) return;
-    ++restart_moves;
-    restart_asks = 0;
     Log().info("robot {}: the stage 1 frame moved ({}); the next restart round starts from it",
                self.value(), what);
     return;

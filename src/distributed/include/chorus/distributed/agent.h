@@ -81,7 +81,7 @@ class Agent {
   // In a restart round (BackendOptions::restart_period_s), which solves from the stage 1
   // estimate; graph() shows the estimate it replaced until it ends.
   bool in_restart_round() const;
-  // A far move of its stage 1 frame waits for a restart round to start from it, and the robots
+  // A move of its stage 1 frame waits for a restart round to start from it, and the robots
   // it reaches are the whole team (a restart round may come). The in-memory team run is not
   // over while one does (run_team: the run ended before the round after the last move).
   bool awaits_restart_round(double now_s) const;
