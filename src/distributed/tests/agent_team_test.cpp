@@ -246,6 +246,23 @@ TEST(TeamFrames, WithTeamSolveARobotTakesTheSolvedFrame) {
   EXPECT_LT((plain.T_world_local().t - A.t).norm(), 1e-6);
 }
 
+// Robot 1's evidence (180 loop closures) that robot 2's odometry frame is `T_world_local2`.
+FrameEvidenceMsg EvidenceOfRobot2At(const Pose3& T_world_local2) {
+  FrameEvidenceMsg more;
+  more.robot = RobotId(1);
+  for (uint64_t i = 0; i < 60; ++i)
+    for (uint64_t d = 1; d <= 3; ++d) {
+      Measurement m;
+      m.from = GlobalPoseId(1, i);
+      m.to = GlobalPoseId(2, (i + 7 * d) % 30);
+      m.T_from_to = (kWorldLocal[1] * Local(1, i)).Inverse() * T_world_local2 *
+                    Local(2, m.to.pose.value());
+      m.information = Information();
+      more.loops.push_back(m);
+    }
+  return more;
+}
+
 // With restart rounds, a re-alignment after a restart round moves only the frame the next
 // restart round starts from: the solved estimate stays (a frame 100 m off overwrote a restart
 // round's solution at the end of a tunnels mission).
@@ -268,18 +285,7 @@ TEST(TeamFrames, AReAlignmentAfterARestartRoundKeepsTheSolvedEstimate) {
   // More evidence, and more of it, says robot 2 is 10 m further along the corridor.
   const Pose3 shifted =
       Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(10, 0, 0)) * kWorldLocal[2];
-  FrameEvidenceMsg more;
-  more.robot = RobotId(1);
-  for (uint64_t i = 0; i < 60; ++i)
-    for (uint64_t d = 1; d <= 3; ++d) {
-      Measurement m;
-      m.from = GlobalPoseId(1, i);
-      m.to = GlobalPoseId(2, (i + 7 * d) % 30);
-      m.T_from_to =
-          (kWorldLocal[1] * Local(1, i)).Inverse() * shifted * Local(2, m.to.pose.value());
-      m.information = Information();
-      more.loops.push_back(m);
-    }
+  const FrameEvidenceMsg more = EvidenceOfRobot2At(shifted);
   const double now = driver->now();
   two.Handle({RobotId(1), RobotId(2), more}, now);
   EXPECT_EQ(two.dropped_messages(), 0u) << two.last_drop_reason();
@@ -316,18 +322,7 @@ TEST(TeamFrames, AFarMoveAfterARestartRoundGetsTheNextRestartRound) {
   const size_t before = zero.led_rounds().size();
   const Pose3 shifted =
       Pose3(Eigen::Quaterniond::Identity(), Eigen::Vector3d(10, 0, 0)) * kWorldLocal[2];
-  FrameEvidenceMsg more;
-  more.robot = RobotId(1);
-  for (uint64_t i = 0; i < 60; ++i)
-    for (uint64_t d = 1; d <= 3; ++d) {
-      Measurement m;
-      m.from = GlobalPoseId(1, i);
-      m.to = GlobalPoseId(2, (i + 7 * d) % 30);
-      m.T_from_to =
-          (kWorldLocal[1] * Local(1, i)).Inverse() * shifted * Local(2, m.to.pose.value());
-      m.information = Information();
-      more.loops.push_back(m);
-    }
+  const FrameEvidenceMsg more = EvidenceOfRobot2At(shifted);
   two.Handle({RobotId(1), RobotId(2), more}, driver->now());
   EXPECT_EQ(two.dropped_messages(), 0u) << two.last_drop_reason();
   const double restart_end = zero.led_rounds().back().end_s;
