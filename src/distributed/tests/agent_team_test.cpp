@@ -246,6 +246,14 @@ TEST(TeamFrames, WithTeamSolveARobotTakesTheSolvedFrame) {
   EXPECT_LT((plain.T_world_local().t - A.t).norm(), 1e-6);
 }
 
+// The three robots of the corridor, each with its odometry and loop closures, as RestartTeam.
+void CorridorRestartTeam(std::vector<Agent>* agents, std::unique_ptr<InMemoryDriver>* driver) {
+  PoseGraph team = CorridorOdometry(1.0);
+  for (const auto& loops : {Loops(0, 1), Loops(1, 2)})
+    for (const Measurement& m : loops) team.measurements.push_back(m);
+  ASSERT_NO_FATAL_FAILURE(RestartTeam(team, agents, driver));
+}
+
 // Robot 1's evidence (180 loop closures) that robot 2's odometry frame is `T_world_local2`.
 FrameEvidenceMsg EvidenceOfRobot2At(const Pose3& T_world_local2) {
   FrameEvidenceMsg more;
@@ -267,13 +275,9 @@ FrameEvidenceMsg EvidenceOfRobot2At(const Pose3& T_world_local2) {
 // restart round starts from: the solved estimate stays (a frame 100 m off overwrote a restart
 // round's solution at the end of a tunnels mission).
 TEST(TeamFrames, AReAlignmentAfterARestartRoundKeepsTheSolvedEstimate) {
-  // The three robots of the corridor, each with its odometry and loop closures.
-  PoseGraph team = CorridorOdometry(1.0);
-  for (const auto& loops : {Loops(0, 1), Loops(1, 2)})
-    for (const Measurement& m : loops) team.measurements.push_back(m);
   std::vector<Agent> agents;
   std::unique_ptr<InMemoryDriver> driver;
-  ASSERT_NO_FATAL_FAILURE(RestartTeam(team, &agents, &driver));
+  ASSERT_NO_FATAL_FAILURE(CorridorRestartTeam(&agents, &driver));
   driver->Run(20.0);  // past a restart period: the team's rounds are restart rounds
   driver->RunUntilQuiet(120.0);
   Agent& two = agents[2];
@@ -302,12 +306,9 @@ TEST(TeamFrames, AReAlignmentAfterARestartRoundKeepsTheSolvedEstimate) {
 // end before it (Kimera tunnels: rounds 2-6 of 7 ended at round 1's cost, and a run ended
 // before the round after the last move).
 TEST(TeamFrames, AFarMoveAfterARestartRoundGetsTheNextRestartRound) {
-  PoseGraph team = CorridorOdometry(1.0);
-  for (const auto& loops : {Loops(0, 1), Loops(1, 2)})
-    for (const Measurement& m : loops) team.measurements.push_back(m);
   std::vector<Agent> agents;
   std::unique_ptr<InMemoryDriver> driver;
-  ASSERT_NO_FATAL_FAILURE(RestartTeam(team, &agents, &driver));
+  ASSERT_NO_FATAL_FAILURE(CorridorRestartTeam(&agents, &driver));
   Agent& zero = agents[0];
   Agent& two = agents[2];
   // Up to the end of the first restart round of the whole team.
