@@ -342,7 +342,9 @@ Status RobotNode::Step(double mission_s, double now_s) {
   CHORUS_RETURN_IF_ERROR(MaybeCheckpoint(now_s, mission_s));
   TeamState state;
   state.complete = MissionComplete();
-  state.in_round = agent_->in_round();
+  // Waiting for a restart round counts as in one: the team is not done before it (a moved frame
+  // asks for it only a restart period after the last one; the team settles sooner).
+  state.in_round = agent_->in_round() || agent_->awaits_restart_round(now_s);
   state.rounds_led = agent_->led_rounds().size();
   CHORUS_RETURN_IF_ERROR(team_->MaybeBroadcast(now_s, state));
   team_->Update(now_s, state);

@@ -23,7 +23,7 @@ inline constexpr const char* kStateTopic = "robot/state";
 // What a robot tells the team in its state broadcast.
 struct TeamState {
   bool complete = false;   // its mission is complete (MissionComplete)
-  bool in_round = false;   // its back-end is in a round
+  bool in_round = false;   // its back-end is in a round, or waits for a restart round
   uint64_t rounds_led = 0; // rounds its back-end led so far
   // Own BoW vectors published so far (keyframe missions; 0 for pose-graph ones): a robot that
   // searches them is complete only once it knows of all of them.
