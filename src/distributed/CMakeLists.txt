@@ -11,6 +11,7 @@ chorus_add_proto(chorus_distributed
 chorus_add_test(test_distributed
   SOURCES tests/block_system_test.cpp tests/agent_test.cpp tests/codec_test.cpp
           tests/frame_init_test.cpp tests/frame_chain_test.cpp tests/agent_team_test.cpp
+          tests/agent_rounds_test.cpp
           tests/reduced_solver_test.cpp
   DEPS chorus::distributed)
 target_include_directories(test_distributed PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
