@@ -28,7 +28,8 @@ const char* MessageName(const Message& message) {
 std::string RoundSummary::BriefReport() const {
   std::ostringstream os;
   os << "round " << (round_id & 0xffffffffu) << " (leader " << leader.value() << ", "
-     << members.size() << " robots" << (restart ? ", restart" : "") << "): " << ToString(stop_reason) << ", " << iterations
+     << members.size() << " robots" << (restart ? ", restart" : "")
+     << "): " << ToString(stop_reason) << ", " << iterations
      << " iterations (" << gnc_iterations << " GNC, " << lm_iterations << " LM), cost "
      << initial_cost << " -> " << final_cost << ", " << inliers << "/" << candidates
      << " loop closures kept, " << (end_s - start_s) << " s";

@@ -65,7 +65,8 @@ nlohmann::json SummaryJson(const Args& a, const SolveResult& r) {
 }
 
 // --init-only --json: how the initialization placed each robot (robust init on several robots).
-nlohmann::json InitJson(const Args& a, const PoseGraph& g, const std::vector<TeamFrameRobot>& frames) {
+nlohmann::json InitJson(const Args& a, const PoseGraph& g,
+                        const std::vector<TeamFrameRobot>& frames) {
   nlohmann::json j;
   j["graph"] = a.graph;
   j["init"] = a.init;
